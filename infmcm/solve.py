@@ -1,0 +1,205 @@
+"""Solve a model: transcribe it, run IPOPT through Pyomo's cyipopt interface, collect results.
+
+``solve(model, time=..., samples=...)`` is what ``model.solve(...)`` calls. IPOPT's own
+return status is kept (``Results.ipopt_status``) and mapped to a
+:class:`~infmcm.status.SolveStatus`; unless ``check=False`` a solve that is not optimal
+raises :class:`~infmcm.errors.SolveError` carrying the results.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import sys
+import time as _time
+from dataclasses import dataclass, field
+
+from .errors import ModelError, SetupError, SolveError
+from .status import IPOPT_STATUS, SolveStatus
+
+
+@dataclass
+class IterationLog:
+    """One row per IPOPT iteration (kept on the results)."""
+
+    iteration: list = field(default_factory=list)
+    objective: list = field(default_factory=list)
+    inf_pr: list = field(default_factory=list)
+    inf_du: list = field(default_factory=list)
+    mu: list = field(default_factory=list)
+    seconds: list = field(default_factory=list)
+
+
+class _Progress:
+    """IPOPT's intermediate callback: records, prints, and enforces the time limit."""
+
+    def __init__(self, stream, time_limit, every):
+        self.stream = stream
+        self.time_limit = time_limit
+        self.every = every
+        self.log = IterationLog()
+        self.start = None
+        self.first = None
+        self.timed_out = False
+        self.last_print = -1e9
+
+    def __call__(self, nlp, alg_mod, iter_count, obj_value, inf_pr, inf_du, mu, d_norm,
+                 regularization_size, alpha_du, alpha_pr, ls_trials):
+        now = _time.perf_counter()
+        if self.first is None:
+            self.first = now
+        elapsed = now - self.start
+        log = self.log
+        log.iteration.append(int(iter_count))
+        log.objective.append(float(obj_value))
+        log.inf_pr.append(float(inf_pr))
+        log.inf_du.append(float(inf_du))
+        log.mu.append(float(mu))
+        log.seconds.append(elapsed)
+        if self.stream is not None and (now - self.last_print >= self.every or iter_count == 0):
+            if iter_count == 0:
+                self.stream.write(f"{'iter':>6} {'objective':>14} {'inf_pr':>9} {'inf_du':>9} {'lg(mu)':>6} {'time s':>8}\n")
+            lmu = f"{__import__('math').log10(mu):6.1f}" if mu > 0 else "     -"
+            self.stream.write(
+                f"{iter_count:6d} {obj_value:14.7e} {inf_pr:9.2e} {inf_du:9.2e} {lmu} {elapsed:8.2f}\n"
+            )
+            self.stream.flush()
+            self.last_print = now
+        if self.time_limit is not None and elapsed > self.time_limit:
+            self.timed_out = True
+            return False
+        return True
+
+
+def _check_cyipopt():
+    import pyomo.environ as pyo
+
+    solver = pyo.SolverFactory("cyipopt")
+    if not solver.available(exception_flag=False):
+        raise SetupError(
+            "cyipopt is not importable: install the 'cyipopt-wheels' package (make setup does)"
+        )
+    from pyomo.contrib.pynumero.asl import AmplInterface
+
+    if not AmplInterface.available():
+        raise SetupError(
+            "PyNumero's ASL library is missing, so Pyomo cannot hand the model to cyipopt; "
+            "run 'make setup' (or 'python -m infmcm.toolchain') to build it"
+        )
+    return solver
+
+
+def solve(
+    model,
+    time=None,
+    samples=None,
+    *,
+    measure_form="auto",
+    options=None,
+    time_limit=None,
+    warm_start=None,
+    progress=True,
+    progress_every=0.0,
+    tee=False,
+    check=True,
+):
+    """Transcribe ``model`` and solve it with IPOPT.
+
+    Parameters
+    ----------
+    time : FiniteDifference | Collocation | dict
+        Discretisation of the interval parameters (one option for all, or per parameter).
+    samples : SampleRule | dict
+        Sample rule of the random parameters (one rule for all, or per parameter).
+    measure_form : "auto" | "expand" | "lift"
+        Default form of the measures whose own form is "auto".
+    options : dict
+        IPOPT options passed through unchanged (``max_iter``, ``tol``, ``mu_strategy``...).
+    time_limit : float
+        Seconds of IPOPT time after which the solve stops with status TIME_LIMIT.
+    warm_start : Results
+        Start every variable from a previous result (interpolated onto the new grid).
+    progress : bool
+        Print one line per IPOPT iteration (at most one each ``progress_every`` seconds).
+    tee : bool
+        Show IPOPT's own output.
+    check : bool
+        Raise :class:`SolveError` when the status is not OPTIMAL.
+    """
+    from .results import Results
+    from .transcribe.pyomo_model import transcribe
+
+    opts = dict(options or {})
+    if "max_wall_time" in opts:
+        if time_limit is not None:
+            raise ModelError("give either time_limit or the IPOPT option max_wall_time, not both")
+        time_limit = float(opts.pop("max_wall_time"))
+    if time_limit is not None and not time_limit > 0:
+        raise ModelError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    solver = _check_cyipopt()
+
+    t0 = _time.perf_counter()
+    tr = transcribe(model, time=time, samples=samples, measure_form=measure_form, warm_start=warm_start)
+    transcribe_s = _time.perf_counter() - t0
+
+    stream = None
+    if progress:
+        # Pyomo captures file descriptors 1 and 2 during the solve; write through a copy.
+        stream = io.TextIOWrapper(os.fdopen(os.dup(sys.stdout.fileno()), "wb", buffering=0), write_through=True) \
+            if _has_fileno(sys.stdout) else sys.stdout
+    cb = _Progress(stream, time_limit, progress_every)
+    error = None
+    t1 = _time.perf_counter()
+    cb.start = t1
+    try:
+        pyomo_results = solver.solve(tr.pyomo, tee=tee, options=opts, intermediate_callback=cb)
+        code = int(pyomo_results.solver.return_code)
+        message = pyomo_results.solver.message
+        if isinstance(message, bytes):
+            message = message.decode(errors="replace")
+    except Exception as exc:  # IPOPT aborted inside an evaluation, or Pyomo failed
+        code, message, error = None, f"{type(exc).__name__}: {exc}", exc
+    solve_s = _time.perf_counter() - t1
+    if stream is not None and stream is not sys.stdout:
+        stream.close()
+
+    if code is None:
+        ipopt_status, status = "Exception", SolveStatus.ERROR
+        if "evaluat" in message.lower() or "nan" in message.lower():
+            status = SolveStatus.EVALUATION_ERROR
+    else:
+        ipopt_status, status = IPOPT_STATUS.get(code, (f"status {code}", SolveStatus.ERROR))
+        if status is SolveStatus.USER_STOP and cb.timed_out:
+            status = SolveStatus.TIME_LIMIT
+            message = f"stopped by infmcm's time limit of {time_limit} s ({message})"
+    seconds = {"transcribe": transcribe_s, **{f"transcribe.{k}": v for k, v in tr.seconds.items()}}
+    seconds["solve"] = solve_s
+    seconds["ipopt_setup"] = (cb.first - t1) if cb.first is not None else solve_s
+    seconds["ipopt_iterations"] = (solve_s - seconds["ipopt_setup"])
+    res = Results.from_transcription(
+        tr,
+        status=status,
+        ipopt_status=ipopt_status,
+        message=message,
+        iterations=(cb.log.iteration[-1] if cb.log.iteration else 0),
+        seconds=seconds,
+        log=cb.log,
+        options=opts,
+        loaded=error is None,
+    )
+    if check and not status.success:
+        raise SolveError(
+            f"model '{model.name}': IPOPT did not converge: {ipopt_status} ({status.value}) "
+            f"after {res.iterations} iterations: {message}",
+            status=status,
+            results=res,
+        ) from error
+    return res
+
+
+def _has_fileno(stream):
+    try:
+        stream.fileno()
+        return True
+    except (AttributeError, io.UnsupportedOperation, ValueError):
+        return False

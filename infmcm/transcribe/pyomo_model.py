@@ -1,0 +1,516 @@
+"""DSL model -> one Pyomo ``ConcreteModel``, in named steps.
+
+:func:`transcribe` runs, in order:
+
+1. :func:`build_supports`     interval parameters -> ``ContinuousSet``; random
+                                parameters -> a sample index set with points, weights
+2. :func:`build_variables`    ``Var``, indexed ``Var`` over the supports, mutable ``Param``
+3. :func:`build_derivatives`  ``DerivativeVar`` for each derivative the model uses
+4. :func:`discretise`         Pyomo.DAE's transformation per interval parameter; the grid
+                                and its quadrature weights are read off the result
+5. :func:`initialise`         start values (or a previous result) at every support point
+6. :func:`build_measures`     each measure's form; lifted measures get auxiliary
+                                variables and their defining equalities
+7. :func:`build_constraints`  one Pyomo constraint per support combination
+8. :func:`build_objective`
+
+Discretisation comes before the measures (InfiniteOpt.jl discretises last) because the
+quadrature weights of an integral are those of the discretised grid.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyomo.environ as pyo
+from pyomo.dae import ContinuousSet, DerivativeVar
+
+from ..dsl.expressions import Add, Call, Const, Div, Expr, Mul, Neg, Pow
+from ..dsl.measures import Expectation, Integral, Measure, MeasureForm
+from ..dsl.model import InfiniteModel
+from ..dsl.parameters import InfiniteParameter, Parameter, RandomComponent, RandomParameter
+from ..dsl.variables import Deriv, InfiniteVar, PointEval, Var
+from ..errors import ModelError, TranscriptionError
+from ..sampling import SampleRule, Samples
+from . import quadrature
+from .measures import FormPlanner
+from .options import Collocation, FiniteDifference
+
+
+@dataclass
+class Transcription:
+    """The Pyomo model and the maps from DSL components to its parts."""
+
+    model: InfiniteModel
+    pyomo: pyo.ConcreteModel
+    time_options: dict = field(default_factory=dict)  #: InfiniteParameter -> scheme option
+    rules: dict = field(default_factory=dict)  #: RandomParameter -> SampleRule
+    sets: dict = field(default_factory=dict)  #: parameter -> Pyomo set
+    grid: dict = field(default_factory=dict)  #: InfiniteParameter -> sorted points
+    quad: dict = field(default_factory=dict)  #: InfiniteParameter -> quadrature weights
+    samples: dict = field(default_factory=dict)  #: RandomParameter -> Samples
+    vars: dict = field(default_factory=dict)  #: Var / InfiniteVar / Parameter -> Pyomo
+    derivs: dict = field(default_factory=dict)  #: (var, wrt) key -> DerivativeVar
+    lifted: dict = field(default_factory=dict)  #: id(measure) -> (measure, aux var)
+    forms: dict = field(default_factory=dict)  #: id(measure) -> (measure, MeasureForm)
+    constraints: dict = field(default_factory=dict)  #: Constraint -> Pyomo constraint
+    seconds: dict = field(default_factory=dict)  #: step name -> seconds
+
+    # --------------------------------------------------------------- helpers
+    def support_values(self, p):
+        """The support values of ``p``: grid points, or sample indices."""
+        if isinstance(p, InfiniteParameter):
+            return self.grid[p]
+        return list(range(self.samples[p].n))
+
+    def index_tuples(self, params):
+        """All support combinations of ``params`` (a list of tuples)."""
+        combos = [()]
+        for p in params:
+            vals = self.support_values(p)
+            combos = [c + (v,) for c in combos for v in vals]
+        return combos
+
+    def snap(self, p: InfiniteParameter, value: float) -> float:
+        pts = np.asarray(self.grid[p])
+        i = int(np.argmin(np.abs(pts - value)))
+        if abs(pts[i] - value) > 1e-9 * (p.domain.ub - p.domain.lb):
+            raise TranscriptionError(
+                f"{p.label} = {value} is not a point of the transcription grid; declare it "
+                f"with InfiniteParameter(..., supports=[{value}])"
+            )
+        return self.grid[p][i]
+
+    def measure_forms(self):
+        """[(measure, form)] for every measure in the model."""
+        return list(self.forms.values())
+
+
+def _pyomo_name(pm, name):
+    base = name.replace("[", "_").replace("]", "").replace(",", "_")
+    out = base
+    while hasattr(pm, out):
+        out += "_"
+    return out
+
+
+def _key(p):
+    return id(p)
+
+
+def _deriv_key(d: Deriv):
+    return (id(d.variable), tuple(id(p) for p in d.wrt))
+
+
+# ====================================================================== steps
+def build_supports(t: Transcription):
+    pm = t.pyomo
+    extra = {}
+    for pe in t.model.point_evaluations():
+        for p, v in pe.point.items():
+            extra.setdefault(id(p), set()).add(v)
+    for p in t.model.infinite_parameters:
+        pts = {p.domain.lb, p.domain.ub, *p.supports, *extra.get(id(p), ())}
+        cset = ContinuousSet(initialize=sorted(pts), bounds=(p.domain.lb, p.domain.ub))
+        pm.add_component(_pyomo_name(pm, p.name), cset)
+        t.sets[p] = cset
+    for p in t.model.random_parameters:
+        rule = t.rules.get(p)
+        if rule is None:
+            raise TranscriptionError(
+                f"random parameter '{p.label}' has no sample rule; pass samples=MonteCarlo(n) "
+                f"or samples={{m.{p.label}: ...}} to solve()"
+            )
+        s = rule.samples(p.distribution)
+        t.samples[p] = s
+        idx = pyo.RangeSet(0, s.n - 1)
+        pm.add_component(_pyomo_name(pm, p.name + "_samples"), idx)
+        t.sets[p] = idx
+
+
+def build_variables(t: Transcription):
+    pm = t.pyomo
+    for v in t.model.variables:
+        lb, ub = v.bounds
+        pv = pyo.Var(bounds=(lb, ub))
+        pm.add_component(_pyomo_name(pm, v.name), pv)
+        t.vars[v] = pv
+    for v in t.model.infinite_variables:
+        lb, ub = v.bounds
+        pv = pyo.Var(*[t.sets[p] for p in v.parameters], bounds=(lb, ub))
+        pm.add_component(_pyomo_name(pm, v.name), pv)
+        t.vars[v] = pv
+    for p in t.model.parameters:
+        pp = pyo.Param(initialize=p.value, mutable=True)
+        pm.add_component(_pyomo_name(pm, p.name), pp)
+        t.vars[p] = pp
+
+
+def build_derivatives(t: Transcription):
+    pm = t.pyomo
+    for d in t.model.derivatives():
+        key = _deriv_key(d)
+        if key in t.derivs:
+            continue
+        var = d.variable
+        wrt = tuple(t.sets[p] for p in d.wrt)
+        dv = DerivativeVar(t.vars[var], wrt=wrt if len(wrt) > 1 else wrt[0])
+        name = "d" + var.name + "_d" + "".join(p.name for p in d.wrt)
+        pm.add_component(_pyomo_name(pm, name), dv)
+        t.derivs[key] = dv
+
+
+def discretise(t: Transcription):
+    for p in t.model.infinite_parameters:
+        opt = t.time_options[p]
+        cset = t.sets[p]
+        pyo.TransformationFactory(opt.pyomo_transformation).apply_to(
+            t.pyomo, wrt=cset, **opt.pyomo_arguments()
+        )
+        pts = list(cset.ordered_data())
+        t.grid[p] = pts
+        t.quad[p] = quadrature.weights(pts, cset.get_finite_elements(), opt)
+
+
+def _start_function(start, var):
+    if start is None:
+        return None
+    if hasattr(start, "__infmcm_start__"):
+        return start.__infmcm_start__(var)
+    return start
+
+
+def initialise(t: Transcription, warm_start=None):
+    """Set every variable's value from its start (or from ``warm_start`` results)."""
+    for v, pv in t.vars.items():
+        if isinstance(v, Parameter):
+            continue
+        start = v.start
+        if warm_start is not None:
+            f = warm_start.__infmcm_start__(v, missing_ok=True)
+            if f is not None:
+                start = f
+        start = _start_function(start, v)
+        if start is None:
+            continue
+        lb, ub = v.bounds
+        if isinstance(v, Var):
+            val = start() if callable(start) else start
+            pv.set_value(_clip_start(v, val, lb, ub), skip_validation=True)
+            continue
+        for idx in pv:
+            tup = idx if isinstance(idx, tuple) else (idx,)
+            if callable(start):
+                args = [
+                    a if isinstance(p, InfiniteParameter) else t.samples[p].points[a]
+                    for p, a in zip(v.parameters, tup)
+                ]
+                val = start(*args)
+            else:
+                val = start
+            pv[idx].set_value(_clip_start(v, val, lb, ub), skip_validation=True)
+    _initialise_derivatives(t)
+
+
+def _clip_start(v, val, lb, ub):
+    val = float(val)
+    if not np.isfinite(val):
+        raise ModelError(f"start value of '{v.label}' is {val}; starts must be finite")
+    # A start outside the bounds is moved inside by IPOPT anyway (bound_push); doing it
+    # here keeps lifted measures, computed from the starts, consistent with what IPOPT sees.
+    if lb is not None and val < lb:
+        val = lb
+    if ub is not None and val > ub:
+        val = ub
+    return val
+
+
+def _initialise_derivatives(t: Transcription):
+    """First derivatives start as the finite-difference slope of the state's start."""
+    for d in t.model.derivatives():
+        if len(d.wrt) != 1:
+            continue
+        var, p = d.variable, d.wrt[0]
+        pv, dv = t.vars[var], t.derivs[_deriv_key(d)]
+        pos = [i for i, q in enumerate(var.parameters) if q is p][0]
+        grid = np.asarray(t.grid[p])
+        others = [q for q in var.parameters if q is not p]
+        for rest in t.index_tuples(others):
+            idxs = []
+            for tp in t.grid[p]:
+                r = list(rest)
+                r.insert(pos, tp)
+                idxs.append(tuple(r) if len(r) > 1 else r[0])
+            vals = np.array([pv[i].value if pv[i].value is not None else np.nan for i in idxs])
+            if np.any(np.isnan(vals)) or len(grid) < 2:
+                continue
+            slope = np.gradient(vals, grid)
+            for i, s in zip(idxs, slope):
+                dv[i].set_value(float(s), skip_validation=True)
+
+
+class PyomoWriter:
+    """Turns DSL expressions into Pyomo expressions at given support values."""
+
+    def __init__(self, t: Transcription):
+        self.t = t
+        self.cache = {}
+        self.ext = {}
+
+    def function(self, name):
+        pm = self.t.pyomo
+        simple = {
+            "exp": pyo.exp, "log": pyo.log, "log10": pyo.log10, "sqrt": pyo.sqrt,
+            "sin": pyo.sin, "cos": pyo.cos, "tan": pyo.tan, "atan": pyo.atan,
+            "tanh": pyo.tanh,
+        }
+        if name in simple:
+            return simple[name]
+        if name == "sigmoid":
+            # 1/(1+e^-x) == (1 + tanh(x/2))/2 exactly, without overflow for large |x|.
+            return lambda x: 0.5 + 0.5 * pyo.tanh(0.5 * x)
+        if name in ("atan2", "erf", "normal_cdf"):
+            if name not in self.ext:
+                from ..native import FUNCTIONS, library_path
+
+                ef = pyo.ExternalFunction(library=library_path(), function=FUNCTIONS[name])
+                pm.add_component(_pyomo_name(pm, "ext_" + name), ef)
+                self.ext[name] = ef
+            return self.ext[name]
+        raise TranscriptionError(f"function '{name}' has no Pyomo form")
+
+    def expr(self, node: Expr, env: dict):
+        key = (id(node), tuple(env.get(id(p)) for p in node.params))
+        hit = self.cache.get(key)
+        if hit is not None:
+            return hit
+        out = self._expr(node, env)
+        self.cache[key] = out
+        return out
+
+    def _expr(self, node, env):
+        t = self.t
+        if isinstance(node, Const):
+            return node.value
+        if isinstance(node, Add):
+            return pyo.quicksum((self.expr(c, env) for c in node.terms))
+        if isinstance(node, Mul):
+            return self.expr(node.left, env) * self.expr(node.right, env)
+        if isinstance(node, Div):
+            return self.expr(node.left, env) / self.expr(node.right, env)
+        if isinstance(node, Pow):
+            return self.expr(node.left, env) ** self.expr(node.right, env)
+        if isinstance(node, Neg):
+            return -self.expr(node.arg, env)
+        if isinstance(node, Call):
+            return self.function(node.function.name)(*(self.expr(a, env) for a in node.args))
+        if isinstance(node, InfiniteParameter):
+            return float(env[id(node)])
+        if isinstance(node, RandomComponent):
+            return float(t.samples[node.parameter].points[env[id(node.parameter)], node.index])
+        if isinstance(node, RandomParameter):
+            if node.dim != 1:
+                raise TranscriptionError(
+                    f"the {node.dim}-dimensional random parameter '{node.label}' is used as "
+                    f"a number; use its components {node.label}[0], {node.label}[1], ..."
+                )
+            return float(t.samples[node].points[env[id(node)], 0])
+        if isinstance(node, (Var, Parameter)):
+            return t.vars[node]
+        if isinstance(node, InfiniteVar):
+            return t.vars[node][self._index(node.parameters, env)]
+        if isinstance(node, Deriv):
+            return t.derivs[_deriv_key(node)][self._index(node.variable.parameters, env)]
+        if isinstance(node, PointEval):
+            inner = dict(env)
+            for p, v in node.point.items():
+                inner[id(p)] = t.snap(p, v)
+            return self.expr(node.target, inner)
+        if isinstance(node, Measure):
+            lift = t.lifted.get(id(node))
+            if lift is not None:
+                aux = lift[1]
+                return aux[self._index(node.params, env)] if node.params else aux
+            return self.expand(node, env)
+        raise TranscriptionError(f"cannot transcribe {type(node).__name__} '{node}'")
+
+    def _index(self, params, env):
+        idx = tuple(env[id(p)] for p in params)
+        return idx[0] if len(idx) == 1 else idx
+
+    def expand(self, node: Measure, env: dict):
+        p = node.parameter
+        if isinstance(node, Integral):
+            pairs = [(w, x) for w, x in zip(self.t.quad[p], self.t.grid[p]) if w != 0.0]
+        else:
+            pairs = list(zip(self.t.samples[p].weights, range(self.t.samples[p].n)))
+        terms = []
+        for w, s in pairs:
+            inner = dict(env)
+            inner[id(p)] = s
+            terms.append(float(w) * self.expr(node.body, inner))
+        return pyo.quicksum(terms)
+
+
+def build_measures(t: Transcription, writer: PyomoWriter, default_form: MeasureForm):
+    planner = FormPlanner(default_form)
+    for _, expr in t.model.expressions():
+        planner.visit(expr)
+    for key, form in planner.forms.items():
+        t.forms[key] = (planner.measures[key], form)
+    pm = t.pyomo
+    lifted = planner.lifted()
+    for k, m in enumerate(lifted):
+        name = m.name or f"{m.symbol}_{k}"
+        sets = [t.sets[p] for p in m.params]
+        aux = pyo.Var(*sets) if sets else pyo.Var()
+        pm.add_component(_pyomo_name(pm, name), aux)
+        t.lifted[id(m)] = (m, aux)
+    for m in lifted:
+        aux = t.lifted[id(m)][1]
+        con = pyo.Constraint(*[t.sets[p] for p in m.params]) if m.params else None
+        cons = []
+        for idx in t.index_tuples(m.params):
+            env = {id(p): v for p, v in zip(m.params, idx)}
+            rhs = writer.expand(m, env)
+            a = aux[idx[0] if len(idx) == 1 else idx] if idx else aux
+            a.set_value(_safe_value(rhs), skip_validation=True)
+            cons.append((idx, a, rhs))
+        if con is None:
+            _, a, rhs = cons[0]
+            con = pyo.Constraint(expr=a - rhs == 0)
+            pm.add_component(_pyomo_name(pm, (m.name or f"{m.symbol}") + "_def"), con)
+        else:
+            pm.add_component(_pyomo_name(pm, (m.name or f"{m.symbol}") + "_def"), con)
+            for idx, a, rhs in cons:
+                con[idx[0] if len(idx) == 1 else idx] = a - rhs == 0
+
+
+def _safe_value(e):
+    try:
+        v = pyo.value(e, exception=False)
+    except (ValueError, ZeroDivisionError, OverflowError):
+        return None
+    return None if v is None or not np.isfinite(v) else float(v)
+
+
+def build_constraints(t: Transcription, writer: PyomoWriter):
+    from pyomo.core.expr.numvalue import is_fixed
+
+    pm = t.pyomo
+    for c in t.model.constraints:
+        lb = None if c.lb is None else writer.expr(c.lb, {})
+        ub = None if c.ub is None else writer.expr(c.ub, {})
+        sets = [t.sets[p] for p in c.params]
+        con = pyo.Constraint(*sets) if sets else None
+        items = []
+        for idx in t.index_tuples(c.params):
+            env = {id(p): v for p, v in zip(c.params, idx)}
+            body = writer.expr(c.body, env)
+            if is_fixed(body):
+                val = pyo.value(body)
+                ok = (lb is None or val >= pyo.value(lb) - 1e-9) and (
+                    ub is None or val <= pyo.value(ub) + 1e-9
+                )
+                if not ok:
+                    raise TranscriptionError(
+                        f"constraint '{c.name}' at {dict(zip([p.label for p in c.params], idx))} "
+                        f"reduces to the fixed value {val}, which violates its bounds"
+                    )
+                continue
+            if c.is_equality:
+                rel = body == ub
+            elif lb is not None and ub is not None:
+                rel = pyo.inequality(lb, body, ub)
+            elif ub is not None:
+                rel = body <= ub
+            else:
+                rel = body >= lb
+            items.append((idx, rel))
+        name = _pyomo_name(pm, c.name)
+        if con is None:
+            if items:
+                con = pyo.Constraint(expr=items[0][1])
+                pm.add_component(name, con)
+        else:
+            pm.add_component(name, con)
+            for idx, rel in items:
+                con[idx[0] if len(idx) == 1 else idx] = rel
+        t.constraints[c] = con
+
+
+def build_objective(t: Transcription, writer: PyomoWriter):
+    o = t.model.objective
+    expr = writer.expr(o.expr, {})
+    sense = pyo.minimize if o.sense == "min" else pyo.maximize
+    t.pyomo.add_component(_pyomo_name(t.pyomo, o.name), pyo.Objective(expr=expr, sense=sense))
+
+
+# ====================================================================== driver
+def _time_options(model, time):
+    params = model.infinite_parameters
+    if isinstance(time, (FiniteDifference, Collocation)):
+        return {p: time for p in params}
+    if isinstance(time, dict):
+        out = {}
+        for p in params:
+            opt = time.get(p)
+            if opt is None:
+                raise ModelError(
+                    f"solve(time=...) gives no discretisation for '{p.label}'; add it to the dict"
+                )
+            if not isinstance(opt, (FiniteDifference, Collocation)):
+                raise ModelError(f"time option for '{p.label}' must be FiniteDifference or Collocation")
+            out[p] = opt
+        return out
+    if time is None and not params:
+        return {}
+    raise ModelError(
+        "solve(time=...) must be FiniteDifference(nfe) or Collocation(nfe, ncp), or a dict "
+        "{parameter: option}"
+    )
+
+
+def _sample_rules(model, samples):
+    params = model.random_parameters
+    if isinstance(samples, SampleRule):
+        return {p: samples for p in params}
+    if isinstance(samples, dict):
+        for k, v in samples.items():
+            if not isinstance(v, SampleRule):
+                raise ModelError(f"sample rule for '{getattr(k, 'label', k)}' must be a SampleRule")
+        return {p: samples[p] for p in params if p in samples}
+    if samples is None:
+        return {}
+    raise ModelError("solve(samples=...) must be a SampleRule (e.g. MonteCarlo(256)) or a dict")
+
+
+def transcribe(
+    model: InfiniteModel, time=None, samples=None, measure_form="auto", warm_start=None
+) -> Transcription:
+    """Build the Pyomo model of ``model`` on the given grid and sample rule."""
+    model.validate()
+    t = Transcription(
+        model=model,
+        pyomo=pyo.ConcreteModel(name=model.name),
+        time_options=_time_options(model, time),
+        rules=_sample_rules(model, samples),
+    )
+    writer = PyomoWriter(t)
+    steps = [
+        ("supports", lambda: build_supports(t)),
+        ("variables", lambda: build_variables(t)),
+        ("derivatives", lambda: build_derivatives(t)),
+        ("discretisation", lambda: discretise(t)),
+        ("initialisation", lambda: initialise(t, warm_start)),
+        ("measures", lambda: build_measures(t, writer, MeasureForm.parse(measure_form))),
+        ("constraints", lambda: build_constraints(t, writer)),
+        ("objective", lambda: build_objective(t, writer)),
+    ]
+    for name, step in steps:
+        t0 = _time.perf_counter()
+        step()
+        t.seconds[name] = _time.perf_counter() - t0
+    return t
