@@ -85,7 +85,7 @@ class Results:
 
         m = tr.model
         params = m.infinite_parameters + m.random_parameters
-        points = {p: tr.grid[p] for p in m.infinite_parameters}
+        points = {p: tr.points[p] for p in m.infinite_parameters}
         weights = {p: tr.quad[p] for p in m.infinite_parameters}
         for p in m.random_parameters:
             points[p] = tr.samples[p].points
@@ -144,7 +144,7 @@ class Results:
         (axes in its parameter order), or any expression evaluated on the solution grid
         (axes in the order of ``expr.params``)."""
         if isinstance(item, (Var, Parameter)):
-            return self.values[item] if isinstance(item, Var) else item.value
+            return self.values[item]  # a Parameter's value at solve time, not its current one
         if isinstance(item, InfiniteVar):
             return self.values[item].copy()
         if isinstance(item, Expr):
@@ -209,7 +209,7 @@ class Results:
             if {id(p) for p in m.params} == {id(p) for p in params} and id(m) not in seen:
                 seen.add(id(m))
                 ev = ev or self.evaluator()
-                label = m.name or f"{m.symbol}[{m.parameter.label}]({m.body})"
+                label = _measure_label(m)
                 cols[label] = ev(m)
         return cols
 
@@ -273,7 +273,7 @@ class Results:
 
     def measure_forms(self) -> dict:
         """{measure text: form} as the transcription chose them."""
-        return {(m.name or f"{m.symbol}[{m.parameter.label}]"): f.value for m, f in self.measures}
+        return {_measure_label(m): f.value for m, f in self.measures}
 
     # ---------------------------------------------------------------- files
     def to_csv(self, directory: str) -> dict:
@@ -309,6 +309,11 @@ class Results:
     def __repr__(self):
         return (f"<Results '{self.model.name}': {self.status.value} ({self.ipopt_status}), "
                 f"objective {self.objective:.6g}, {self.iterations} iterations>")
+
+
+def _measure_label(m) -> str:
+    """A measure's name, or its text: two measures over one parameter stay apart."""
+    return m.name or f"{m.symbol}[{m.parameter.label}]({m.body})"
 
 
 def _plain(v):

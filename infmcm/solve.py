@@ -130,6 +130,9 @@ def solve(
     from .transcribe.pyomo_model import transcribe
 
     opts = dict(options or {})
+    # IPOPT relaxes bounds by bound_relax_factor while it iterates; project the final point
+    # back, so that no returned value violates a declared bound (Pyomo warns on each one).
+    opts.setdefault("honor_original_bounds", "yes")
     if "max_wall_time" in opts:
         if time_limit is not None:
             raise ModelError("give either time_limit or the IPOPT option max_wall_time, not both")

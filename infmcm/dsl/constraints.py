@@ -45,8 +45,7 @@ class Constraint(Component):
 
     def __init__(self, relation, lb=None, ub=None):
         super().__init__()
-        self._spec = (relation, lb, ub)
-        self._normalise("constraint")
+        self._spec = (relation, lb, ub)  # checked when the model names it (_attach)
 
     def _attach(self, model, name):
         super()._attach(model, name)
@@ -136,8 +135,7 @@ class Objective(Component):
         if sense not in ("min", "max"):
             raise ModelError(f"objective sense must be 'min' or 'max', got {sense!r}")
         self.expr = as_expr(expr)
-        self.sense = sense
-        self._check("objective")
+        self.sense = sense  # the expression is checked when the model names it (_attach)
 
     def _attach(self, model, name):
         super()._attach(model, name)

@@ -132,6 +132,13 @@ class Expr:
             )
         return fn(*inputs)
 
+    def __array_function__(self, func, types, args, kwargs):
+        # numpy functions that are not ufuncs (np.fft.fft, np.linalg.norm, np.sort, ...)
+        raise ModelError(
+            f"numpy function '{func.__name__}' is not supported on infmcm expressions; "
+            "build the expression from arithmetic and infmcm's functions"
+        )
+
     # ------------------------------------------------------------------ printing
     def __str__(self):
         from .printing import to_text
@@ -162,6 +169,12 @@ class Const(Expr):
     """A real constant. NaN and infinities are rejected where they are written."""
 
     __slots__ = ("value",)
+
+    @property
+    def _prec(self):
+        # a negative number prints with a leading minus: it binds like a negation, so that
+        # (-3)^x keeps its parentheses
+        return Neg._prec if self.value < 0 else Expr._prec
 
     def __init__(self, value: float):
         value = float(value)

@@ -20,7 +20,8 @@ normal_cdf Phi(x) = (1 + erf(x / sqrt 2)) / 2    compiled external function
 sigmoid    logistic 1 / (1 + e^-x)               written as 1 / (1 + exp(-x))
 ========== ===================================== ===============================
 
-Numbers passed to these functions are folded at once; numpy's ufuncs applied to an
+Numbers passed to these functions are folded at once, numpy arrays are evaluated
+elementwise with numpy/scipy (so one formula serves the model and array code); numpy's ufuncs applied to an
 expression (``np.exp(e)``) map to the same functions.
 """
 
@@ -29,6 +30,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import Callable
+
+import numpy as np
+from scipy import special
 
 from ..errors import ModelError
 from .expressions import Call, Const, Expr, as_expr
@@ -49,12 +53,22 @@ class Function:
     name: str
     arity: int
     fold: Callable  #: evaluation on Python floats, used to fold constant arguments
+    numpy: Callable  #: vectorised evaluation on arrays
 
     def __call__(self, *args) -> Expr:
         if len(args) != self.arity:
             raise ModelError(
                 f"{self.name}() takes {self.arity} argument(s), {len(args)} given"
             )
+        if not any(isinstance(a, Expr) for a in args):
+            # Plain numbers or arrays: evaluate at once, so model code written with these
+            # functions also runs on numpy data (validation, plotting) with one formula.
+            if any(isinstance(a, (np.ndarray, list, tuple)) for a in args):
+                return self.numpy(*(np.asarray(a, dtype=float) for a in args))
+            try:
+                return self.fold(*(float(a) for a in args))
+            except (ValueError, OverflowError) as err:
+                raise ModelError(f"{self.name}{tuple(args)} is undefined: {err}") from None
         exprs = [as_expr(a) for a in args]
         if all(isinstance(e, Const) for e in exprs):
             try:
@@ -69,19 +83,19 @@ class Function:
         return f"Function({self.name})"
 
 
-exp = Function("exp", 1, math.exp)
-log = Function("log", 1, math.log)
-log10 = Function("log10", 1, math.log10)
-sqrt = Function("sqrt", 1, math.sqrt)
-sin = Function("sin", 1, math.sin)
-cos = Function("cos", 1, math.cos)
-tan = Function("tan", 1, math.tan)
-atan = Function("atan", 1, math.atan)
-atan2 = Function("atan2", 2, math.atan2)
-tanh = Function("tanh", 1, math.tanh)
-erf = Function("erf", 1, math.erf)
-normal_cdf = Function("normal_cdf", 1, _normal_cdf)
-sigmoid = Function("sigmoid", 1, _sigmoid)
+exp = Function("exp", 1, math.exp, np.exp)
+log = Function("log", 1, math.log, np.log)
+log10 = Function("log10", 1, math.log10, np.log10)
+sqrt = Function("sqrt", 1, math.sqrt, np.sqrt)
+sin = Function("sin", 1, math.sin, np.sin)
+cos = Function("cos", 1, math.cos, np.cos)
+tan = Function("tan", 1, math.tan, np.tan)
+atan = Function("atan", 1, math.atan, np.arctan)
+atan2 = Function("atan2", 2, math.atan2, np.arctan2)
+tanh = Function("tanh", 1, math.tanh, np.tanh)
+erf = Function("erf", 1, math.erf, special.erf)
+normal_cdf = Function("normal_cdf", 1, _normal_cdf, special.ndtr)
+sigmoid = Function("sigmoid", 1, _sigmoid, special.expit)
 
 ALL = {
     f.name: f

@@ -151,7 +151,11 @@ class Parameter(Component, Expr):
 
     def __init__(self, value: float):
         Component.__init__(self)
-        self.value = value
+        self._value = value  # checked when the model names the parameter (_attach)
+
+    def _attach(self, model, name):
+        super()._attach(model, name)
+        self.value = self._value
 
     @property
     def value(self) -> float:

@@ -53,11 +53,16 @@ def to_text(node) -> str:
         parts = [to_text(node.terms[0])]
         for t in node.terms[1:]:
             if isinstance(t, Neg):
-                parts.append(f"- {_wrap(to_text(t.arg), t.arg._prec, Add._prec + 1)}")
+                sign, text = "-", _wrap(to_text(t.arg), t.arg._prec, Add._prec + 1)
             elif isinstance(t, Const) and t.value < 0:
-                parts.append(f"- {_num(-t.value)}")
+                sign, text = "-", _num(-t.value)
             else:
-                parts.append(f"+ {to_text(t)}")
+                sign, text = "+", to_text(t)
+            if text.startswith("-"):
+                # the leading minus of a product or quotient, (-a)*b = -(a*b): fold it into
+                # the sign rather than print 'x - -a*b' or 'x + -3*y'
+                sign, text = ("+" if sign == "-" else "-"), text[1:]
+            parts.append(f"{sign} {text}")
         return " ".join(parts)
     if isinstance(node, Neg):
         return f"-{_wrap(to_text(node.arg), node.arg._prec, Neg._prec + 1)}"
@@ -123,7 +128,9 @@ def model_to_text(model) -> str:
     lines.append("  subject to:")
     for c in model.constraints:
         body = to_text(c.body)
-        if c.is_equality:
+        if c.relation is not None:
+            rel = f"{to_text(c.relation.lhs)} {c.relation.op} {to_text(c.relation.rhs)}"
+        elif c.is_equality:
             rel = f"{body} == {to_text(c.ub)}"
         elif c.lb is not None and c.ub is not None:
             rel = f"{to_text(c.lb)} <= {body} <= {to_text(c.ub)}"

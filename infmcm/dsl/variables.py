@@ -64,12 +64,12 @@ class _VarBase(Component, Expr):
         Component.__init__(self)
         self._bounds = bounds
         self._start = start
-        self.bounds = _check_bounds("variable", bounds)
-        self.start = _check_start("variable", start)
+        # Checked when the model names the variable (_attach), so that errors name it.
+        self.bounds = (None, None)
+        self.start = None
 
     def _attach(self, model, name):
         super()._attach(model, name)
-        # Re-check with the name so that errors name the component.
         self.bounds = _check_bounds(name, self._bounds)
         self.start = _check_start(name, self._start)
 

@@ -13,29 +13,16 @@ exact to rounding, like the compiled functions of the Pyomo backend.
 from __future__ import annotations
 
 import numpy as np
-from scipy import special
 
+from ..dsl import functions
 from ..dsl.expressions import Add, Call, Const, Div, Expr, Mul, Neg, Pow
 from ..dsl.measures import Integral, Measure
 from ..dsl.parameters import InfiniteParameter, Parameter, RandomComponent, RandomParameter
 from ..dsl.variables import Deriv, InfiniteVar, PointEval, Var
 from ..errors import ModelError
 
-FUNCTIONS = {
-    "exp": np.exp,
-    "log": np.log,
-    "log10": np.log10,
-    "sqrt": np.sqrt,
-    "sin": np.sin,
-    "cos": np.cos,
-    "tan": np.tan,
-    "atan": np.arctan,
-    "atan2": np.arctan2,
-    "tanh": np.tanh,
-    "erf": special.erf,
-    "normal_cdf": special.ndtr,
-    "sigmoid": special.expit,
-}
+#: name -> vectorised implementation, the same ones the DSL functions use on arrays.
+FUNCTIONS = {name: f.numpy for name, f in functions.ALL.items()}
 
 
 def deriv_key(d: Deriv):

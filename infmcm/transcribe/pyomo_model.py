@@ -48,7 +48,8 @@ class Transcription:
     time_options: dict = field(default_factory=dict)  #: InfiniteParameter -> scheme option
     rules: dict = field(default_factory=dict)  #: RandomParameter -> SampleRule
     sets: dict = field(default_factory=dict)  #: parameter -> Pyomo set
-    grid: dict = field(default_factory=dict)  #: InfiniteParameter -> sorted points
+    grid: dict = field(default_factory=dict)  #: InfiniteParameter -> sorted points (Pyomo's)
+    points: dict = field(default_factory=dict)  #: InfiniteParameter -> exact positions of grid
     quad: dict = field(default_factory=dict)  #: InfiniteParameter -> quadrature weights
     samples: dict = field(default_factory=dict)  #: RandomParameter -> Samples
     vars: dict = field(default_factory=dict)  #: Var / InfiniteVar / Parameter -> Pyomo
@@ -57,6 +58,7 @@ class Transcription:
     forms: dict = field(default_factory=dict)  #: id(measure) -> (measure, MeasureForm)
     constraints: dict = field(default_factory=dict)  #: Constraint -> Pyomo constraint
     seconds: dict = field(default_factory=dict)  #: step name -> seconds
+    _positions: dict = field(default_factory=dict)  #: InfiniteParameter -> {grid point: exact}
 
     # --------------------------------------------------------------- helpers
     def support_values(self, p):
@@ -72,6 +74,10 @@ class Transcription:
             vals = self.support_values(p)
             combos = [c + (v,) for c in combos for v in vals]
         return combos
+
+    def position(self, p: InfiniteParameter, key) -> float:
+        """The exact position of the grid point ``key`` (Pyomo stores it rounded)."""
+        return self._positions[p][key]
 
     def snap(self, p: InfiniteParameter, value: float) -> float:
         pts = np.asarray(self.grid[p])
@@ -170,8 +176,14 @@ def discretise(t: Transcription):
             t.pyomo, wrt=cset, **opt.pyomo_arguments()
         )
         pts = list(cset.ordered_data())
+        elements = cset.get_finite_elements()
+        exact = quadrature.scheme_points(
+            pts, elements, cset.get_discretization_info().get("tau_points")
+        )
         t.grid[p] = pts
-        t.quad[p] = quadrature.weights(pts, cset.get_finite_elements(), opt)
+        t.points[p] = exact
+        t._positions[p] = dict(zip(pts, exact.tolist()))
+        t.quad[p] = quadrature.weights(exact, elements, opt)
 
 
 def _start_function(start, var):
@@ -228,27 +240,41 @@ def _clip_start(v, val, lb, ub):
 
 
 def _initialise_derivatives(t: Transcription):
-    """First derivatives start as the finite-difference slope of the state's start."""
-    for d in t.model.derivatives():
-        if len(d.wrt) != 1:
+    """Derivatives start where Pyomo.DAE's discretisation equations put them.
+
+    Each discretisation equation is linear in one derivative value (coefficient c): with
+    the states at their starts, that value is solved for exactly, so the starting point
+    satisfies every discretisation equation.
+    """
+    pm = t.pyomo
+    for dv in t.derivs.values():
+        disc = pm.component(dv.local_name + "_disc_eq")
+        if disc is None:
             continue
-        var, p = d.variable, d.wrt[0]
-        pv, dv = t.vars[var], t.derivs[_deriv_key(d)]
-        pos = [i for i, q in enumerate(var.parameters) if q is p][0]
-        grid = np.asarray(t.grid[p])
-        others = [q for q in var.parameters if q is not p]
-        for rest in t.index_tuples(others):
-            idxs = []
-            for tp in t.grid[p]:
-                r = list(rest)
-                r.insert(pos, tp)
-                idxs.append(tuple(r) if len(r) > 1 else r[0])
-            vals = np.array([pv[i].value if pv[i].value is not None else np.nan for i in idxs])
-            if np.any(np.isnan(vals)) or len(grid) < 2:
+        for idx in disc:
+            con = disc[idx]
+            var = dv[idx]
+            saved = var.value
+            var.set_value(0.0, skip_validation=True)
+            b0 = pyo.value(con.body, exception=False)
+            var.set_value(1.0, skip_validation=True)
+            b1 = pyo.value(con.body, exception=False)
+            target = pyo.value(con.upper) if con.upper is not None else 0.0
+            if b0 is None or b1 is None or b1 == b0:
+                var.set_value(saved, skip_validation=True)
                 continue
-            slope = np.gradient(vals, grid)
-            for i, s in zip(idxs, slope):
-                dv[i].set_value(float(s), skip_validation=True)
+            var.set_value((target - b0) / (b1 - b0), skip_validation=True)
+        # Points without a discretisation equation (the first point of backward and
+        # collocation schemes) take their neighbour's value.
+        last = None
+        for idx in sorted(dv, key=lambda i: i if isinstance(i, tuple) else (i,)):
+            if dv[idx].value is None and last is not None:
+                dv[idx].set_value(last, skip_validation=True)
+            last = dv[idx].value
+        for idx in sorted(dv, key=lambda i: i if isinstance(i, tuple) else (i,), reverse=True):
+            if dv[idx].value is None and last is not None:
+                dv[idx].set_value(last, skip_validation=True)
+            last = dv[idx].value
 
 
 class PyomoWriter:
@@ -307,7 +333,7 @@ class PyomoWriter:
         if isinstance(node, Call):
             return self.function(node.function.name)(*(self.expr(a, env) for a in node.args))
         if isinstance(node, InfiniteParameter):
-            return float(env[id(node)])
+            return t.position(node, env[id(node)])
         if isinstance(node, RandomComponent):
             return float(t.samples[node.parameter].points[env[id(node.parameter)], node.index])
         if isinstance(node, RandomParameter):
@@ -467,6 +493,13 @@ def _time_options(model, time):
         return out
     if time is None and not params:
         return {}
+    if time is None:
+        names = ", ".join(f"'{p.label}'" for p in params)
+        raise ModelError(
+            f"model '{model.name}' has the interval parameter(s) {names} but solve() got no "
+            "time=...; pass time=FiniteDifference(nfe) or Collocation(nfe, ncp), or a dict "
+            "{parameter: option}"
+        )
     raise ModelError(
         "solve(time=...) must be FiniteDifference(nfe) or Collocation(nfe, ncp), or a dict "
         "{parameter: option}"

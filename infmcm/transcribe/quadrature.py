@@ -11,6 +11,10 @@ For an element [a, b] of length h the scheme's own nodes carry the weights:
   degree 2 ncp - 1; element ends get weight 0.
 
 So ``integral(g, tau)`` equals what the scheme would give for a state ``z' = g``.
+
+Pyomo.DAE stores collocation points rounded to 6 decimals, but its collocation equations
+use the exact roots: :func:`scheme_points` recovers the exact positions, at which the
+weights are computed and the model's expressions in ``tau`` are evaluated.
 """
 
 from __future__ import annotations
@@ -28,8 +32,31 @@ def interpolatory_weights(nodes: np.ndarray) -> np.ndarray:
     return np.linalg.solve(vander, moments)
 
 
+def scheme_points(points, elements, tau=None) -> np.ndarray:
+    """Exact positions of the sorted grid ``points`` in the scheme.
+
+    On each element [a, b] (its ends as Pyomo.DAE stores them) the collocation equations
+    place point j at a + (b - a) tau_j, with ``tau`` the scheme's exact roots on [0, 1]
+    (Pyomo's ``tau_points``); the grid holds these rounded to 6 decimals. Element ends,
+    and every point of a finite-difference grid (``tau`` None), are exact as stored.
+    """
+    pts = np.asarray(points, dtype=float)
+    out = pts.copy()
+    if tau is None:
+        return out
+    nodes = np.asarray([s for s in tau if 0.0 < s < 1.0], dtype=float)
+    ends = np.asarray(elements, dtype=float)
+    for a, b in zip(ends[:-1], ends[1:]):
+        tol = 1e-12 * max(1.0, abs(b - a))
+        sel = np.nonzero((pts > a + tol) & (pts < b - tol))[0]
+        if len(sel) == len(nodes):
+            out[sel] = a + (b - a) * nodes
+    return out
+
+
 def weights(points, elements, option) -> np.ndarray:
-    """Weights for ``points`` (sorted grid) given the element boundaries and the scheme."""
+    """Weights for ``points`` (sorted grid, exact positions from :func:`scheme_points`)
+    given the element boundaries and the scheme."""
     pts = np.asarray(points, dtype=float)
     ends = np.asarray(elements, dtype=float)
     w = np.zeros_like(pts)

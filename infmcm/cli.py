@@ -1,0 +1,184 @@
+"""The ``infmcm`` command line.
+
+    infmcm list SCENARIO.py
+    infmcm run SCENARIO.py --case NAME [--vehicles N] [--n-time N] [--n-samples M]
+               [--seed S] [--out DIR] [--json FILE] [--quiet]
+
+``run`` solves (or evaluates) one case, prints a results table like the paper's, writes
+the trajectory, per-sample and summary tables (CSV) and the figures (PNG) to DIR, and
+optionally one JSON object. The exit status is 1 when the solve fails (IPOPT's status is
+in the message), 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+import os
+import sys
+
+from .errors import InfmcmError
+
+
+def load_scenario(path: str):
+    if not os.path.isfile(path):
+        raise InfmcmError(f"scenario file '{path}' does not exist")
+    name = "infmcm_scenario_" + os.path.splitext(os.path.basename(path))[0]
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    for attr in ("CASES", "build"):
+        if not hasattr(module, attr):
+            raise InfmcmError(
+                f"scenario '{path}' defines no {attr}: a scenario module exposes CASES "
+                "(name -> description) and build(case, **options)"
+            )
+    return module
+
+
+def _positive(text):
+    v = int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text} is not a positive integer")
+    return v
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="infmcm", description="Plan mine-countermeasure search missions.")
+    sub = p.add_subparsers(dest="command", required=True)
+    ls = sub.add_parser("list", help="list the cases of a scenario module")
+    ls.add_argument("scenario")
+    run = sub.add_parser("run", help="solve or evaluate one case of a scenario module")
+    run.add_argument("scenario")
+    run.add_argument("--case", required=True)
+    run.add_argument("--vehicles", type=_positive)
+    run.add_argument("--n-time", type=_positive, help="finite elements of the time grid")
+    run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
+    run.add_argument("--seed", type=int)
+    run.add_argument("--out", default=None, help="directory for CSV tables and PNG figures")
+    run.add_argument("--json", default=None, help="write one JSON object with the results")
+    run.add_argument("--quiet", action="store_true", help="no per-iteration progress")
+    return p
+
+
+def outcome_record(scenario_path, outcome, options) -> dict:
+    r = outcome.result
+    res = r.results
+    val = r.validation
+    mission = outcome.case.mission
+    return {
+        "scenario": os.path.splitext(os.path.basename(scenario_path))[0],
+        "case": outcome.case.name,
+        "vehicles": len(mission.vehicles),
+        "requested_risk": mission.risk,
+        "risk_in_sample": _num(r.risk_in_sample),
+        "risk_validated": _num(val.risk) if val else None,
+        "risk_validated_stderr": _num(val.stderr) if val else None,
+        "risk_validated_ci95": [_num(val.ci95[0]), _num(val.ci95[1])] if val else None,
+        "validation_n_samples": val.n_samples if val else None,
+        "validation_n_time": val.n_time if val else None,
+        "mission_time_s": _num(r.mission_time_s),
+        "compute_time_s": _num(outcome.compute_s),
+        "solver_status": outcome.solver_status,
+        "ipopt_status": res.ipopt_status,
+        "iterations": outcome.iterations if not outcome.case.evaluation_only else outcome.base.iterations,
+        "n_time": len(r.track.times_s),
+        "n_samples": int(res.grid.size(res.model.random_parameters[0])),
+        "options": options,
+        "reference": outcome.case.reference,
+    }
+
+
+def _num(v):
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+def format_table(rec) -> str:
+    pct = lambda v: "-" if v is None else f"{100 * v:.2f} %"
+    ci = rec["risk_validated_ci95"]
+    ref = rec.get("reference") or {}
+    rows = [
+        ("case", rec["case"]),
+        ("vehicles", rec["vehicles"]),
+        ("status", rec["solver_status"]),
+        ("requested risk", pct(rec["requested_risk"])),
+        ("residual risk, in sample", pct(rec["risk_in_sample"])),
+        ("residual risk, validated", f"{pct(rec['risk_validated'])}  (95 % CI {pct(ci[0])} - {pct(ci[1])}, "
+                                     f"{rec['validation_n_samples']} fresh samples, {rec['validation_n_time']} time points)"
+         if ci else "-"),
+        ("mission time", f"{rec['mission_time_s']:.2f} s"),
+        ("computation time", f"{rec['compute_time_s']:.2f} s"),
+        ("IPOPT iterations", rec["iterations"]),
+        ("grid", f"{rec['n_time']} time points x {rec['n_samples']} samples"),
+    ]
+    if ref:
+        rows.append(("paper", ", ".join(f"{k} {v}" for k, v in ref.items())))
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
+
+
+def _write_outputs(outdir, outcome, rec):
+    from . import plot
+
+    os.makedirs(outdir, exist_ok=True)
+    paths = outcome.result.results.to_csv(outdir)
+    val = outcome.result.validation
+    if val is not None and val.per_sample is not None:
+        p = os.path.join(outdir, "validation_samples.csv")
+        val.per_sample.to_csv(p, index=False)
+        paths["validation_samples"] = p
+    with open(os.path.join(outdir, "result.json"), "w") as fh:
+        json.dump(rec, fh, indent=1)
+    paths.update(plot.case_figures(outcome, outdir))
+    return paths
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+        if args.command == "list":
+            for name, text in scenario.CASES.items():
+                print(f"{name:>6}  {text}")
+            return 0
+        if args.case not in scenario.CASES:
+            raise InfmcmError(
+                f"scenario '{args.scenario}' has no case '{args.case}'; its cases are "
+                f"{', '.join(scenario.CASES)}"
+            )
+        options = {k: v for k, v in (("vehicles", args.vehicles), ("n_time", args.n_time),
+                                     ("n_samples", args.n_samples), ("seed", args.seed)) if v is not None}
+        case = scenario.build(args.case, **options)
+        outcome = case.run(progress=not args.quiet, log=None if args.quiet else print)
+        rec = outcome_record(args.scenario, outcome, options)
+        print()
+        print(format_table(rec))
+        val = outcome.result.validation
+        if val is not None and outcome.solver_status != "evaluated":
+            if val.ci95[1] > rec["requested_risk"]:
+                print(f"\n  NOTE: the requested risk {rec['requested_risk']:.3f} is NOT met by the "
+                      f"validated estimate (upper 95 % bound {val.ci95[1]:.4f}).")
+            else:
+                print(f"\n  The requested risk {rec['requested_risk']:.3f} is met by the validated "
+                      f"estimate (upper 95 % bound {val.ci95[1]:.4f}).")
+        if args.out:
+            paths = _write_outputs(args.out, outcome, rec)
+            print(f"\n  wrote {', '.join(sorted(os.path.basename(p) for p in paths.values()))} to {args.out}")
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(rec, fh, indent=1)
+        if not outcome.success:
+            res = outcome.result.results if outcome.base is None else outcome.base.result.results
+            print(f"\ninfmcm: the solve failed: IPOPT status {res.ipopt_status} ({res.status.value}): {res.message}",
+                  file=sys.stderr)
+            return 1
+        return 0
+    except InfmcmError as err:
+        print(f"infmcm: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

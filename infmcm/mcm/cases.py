@@ -1,0 +1,89 @@
+"""Cases of a scenario: what to optimise or evaluate, and how to report it.
+
+A scenario module (see ``scenarios/paper_sand_ripples.py``) exposes ``CASES`` (name ->
+one-line description) and ``build(case, **options) -> Case``. A :class:`Case` either
+optimises a mission (through a sequence of warm-started stages: a continuation) or
+evaluates the track of another case on a (different) sea floor.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+from ..errors import ModelError
+from .mission import MissionResult, SearchMission
+
+
+@dataclass
+class Case:
+    """One case. ``stages`` are missions solved in turn, each warm-started from the one
+    before; the last is the case's mission. With ``evaluate_on`` set, the case solves
+    ``track_of`` and evaluates its track on that sea floor instead (no optimisation)."""
+
+    name: str
+    description: str
+    stages: list = field(default_factory=list)
+    solve_options: dict = field(default_factory=dict)
+    track_of: "Case | None" = None
+    evaluate_on: object = None
+    reference: dict = field(default_factory=dict)  #: published values, for the table
+
+    @property
+    def mission(self) -> SearchMission:
+        if self.stages:
+            return self.stages[-1]
+        return self.track_of.mission.with_seafloor(self.evaluate_on)
+
+    @property
+    def evaluation_only(self) -> bool:
+        return self.evaluate_on is not None
+
+    def run(self, progress=True, log=print) -> "CaseOutcome":
+        t0 = _time.perf_counter()
+        if self.evaluation_only:
+            if self.track_of is None:
+                raise ModelError(f"case '{self.name}' evaluates a track but names no case to take it from")
+            base = self.track_of.run(progress=progress, log=log)
+            mission = self.mission
+            opts = self.solve_options
+            n_val = 20 * opts.get("n_samples", 200)
+            ev = mission.evaluate(base.result.track, seafloor=self.evaluate_on, n_samples=n_val,
+                                  n_time=5 * len(base.result.track.times_s),
+                                  seed=opts.get("seed", 0) + 10_000_019)
+            ins = mission.evaluate(base.result.track, seafloor=self.evaluate_on,
+                                   n_samples=opts.get("n_samples", 200),
+                                   n_time=len(base.result.track.times_s), seed=opts.get("seed", 0),
+                                   simulate=False)
+            result = MissionResult(mission, base.result.results, base.result.track, ins.risk,
+                                   validation=ev, seconds={"evaluate": ev.seconds})
+            return CaseOutcome(self, result, "evaluated", base.compute_s, _time.perf_counter() - t0,
+                               iterations=0, base=base)
+        result, iterations = None, 0
+        for i, mission in enumerate(self.stages):
+            last = i == len(self.stages) - 1
+            if log and len(self.stages) > 1:
+                log(f"case {self.name}: stage {i + 1}/{len(self.stages)} {getattr(mission, 'stage_label', '')}")
+            result = mission.solve(warm_start=result, progress=progress, validate=last, **self.solve_options)
+            iterations += result.results.iterations
+            if not result.results.success and not last:
+                if log:
+                    log(f"case {self.name}: stage {i + 1} ended {result.results.ipopt_status}; continuing from its point")
+        compute = _time.perf_counter() - t0
+        status = "optimal" if result.results.success else result.results.ipopt_status
+        return CaseOutcome(self, result, status, compute, compute, iterations=iterations)
+
+
+@dataclass
+class CaseOutcome:
+    case: Case
+    result: MissionResult
+    solver_status: str  #: 'optimal', IPOPT's status name, or 'evaluated'
+    compute_s: float  #: optimisation time (for an evaluation: that of the track's case)
+    wall_s: float
+    iterations: int
+    base: "CaseOutcome | None" = None
+
+    @property
+    def success(self) -> bool:
+        return self.solver_status in ("optimal", "evaluated") and (self.base is None or self.base.success)

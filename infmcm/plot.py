@@ -1,0 +1,119 @@
+"""Figures (matplotlib, Agg): coverage maps with tracks, the ripple function, risk sweeps."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def detection_map(mission, track, seafloor=None, n=120, n_time=None):
+    """(X, Y, P): probability of detection of a mine at each point of an n x n grid over
+    the area's bounding box, for the track re-simulated under its rudder."""
+    lo, hi = mission.area.distribution().bounding_box()
+    xs = np.linspace(lo[0], hi[0], n)
+    ys = np.linspace(lo[1], hi[1], n)
+    X, Y = np.meshgrid(xs, ys)
+    fine = mission.simulate(track, n_time or max(5 * len(track.times_s), 400))
+    wx, wy = X.ravel(), Y.ravel()
+    exposure = np.empty(wx.size)
+    states = [(s["x"][:, None], s["y"][:, None], s["psi"][:, None], None) for s in fine.states]
+    for a in range(0, wx.size, 2000):
+        g = mission.exposure_rate(states, wx[None, a:a + 2000], wy[None, a:a + 2000], seafloor=seafloor)
+        exposure[a:a + 2000] = np.trapezoid(g, fine.times_s, axis=0)
+    return X, Y, (1.0 - np.exp(-exposure)).reshape(X.shape), fine
+
+
+def coverage_figure(mission, track, title, seafloor=None, path=None, n=120):
+    floor = mission.seafloor if seafloor is None else seafloor
+    X, Y, P, fine = detection_map(mission, track, seafloor=floor, n=n)
+    fig, ax = plt.subplots(figsize=(6.4, 5.6))
+    mesh = ax.pcolormesh(X, Y, P, cmap="coolwarm", vmin=0, vmax=1, shading="auto")
+    fig.colorbar(mesh, ax=ax, label="probability of detection")
+    outline = mission.area.outline()
+    ax.plot(*np.vstack([outline, outline[:1]]).T, color="k", lw=1)
+    for z in floor.zones:
+        poly = np.asarray(z.region.outline())
+        ax.plot(*np.vstack([poly, poly[:1]]).T, color="gold", lw=1.5, ls="--",
+                label=f"ripples, crests {getattr(z, 'crest_angle_deg', float('nan')):.0f} deg")
+    for k, st in enumerate(fine.states, start=1):
+        ax.plot(st["x"], st["y"], color="k", lw=1.0)
+        ax.plot(st["x"][0], st["y"][0], "o", color="lime", ms=5)
+        ax.plot(st["x"][-1], st["y"][-1], "s", color="k", ms=4)
+    ax.set_aspect("equal")
+    unit = mission.length_unit_m
+    ax.set_xlabel(f"x [{unit:g} m]")
+    ax.set_ylabel(f"y [{unit:g} m]")
+    ax.set_title(title, fontsize=10)
+    if floor.zones:
+        ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+def ripple_figure(zone, bounds=(-2 * math.pi, 2 * math.pi), path=None):
+    psi = np.linspace(0.0, 2 * math.pi, 2001)
+    fig, ax = plt.subplots(figsize=(6.0, 3.2))
+    ax.plot(np.degrees(psi), zone.ripple(psi, bounds))
+    ax.set_xlabel("heading [deg]")
+    ax.set_ylabel("Ripple(heading)")
+    ax.set_title(f"ripple function, crests at {zone.crest_angle_deg:g} deg, window {zone.window_rad:g} rad",
+                 fontsize=10)
+    ax.set_xticks(range(0, 361, 45))
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+def risk_sweep_figure(records, path=None):
+    """Residual risk against mission time for records with mission_time_s, risk_validated
+    (and optional risk_validated_ci95, risk_in_sample)."""
+    recs = sorted(records, key=lambda r: r["mission_time_s"])
+    t = [r["mission_time_s"] for r in recs]
+    fig, ax = plt.subplots(figsize=(6.0, 3.6))
+    if all(r.get("risk_in_sample") is not None for r in recs):
+        ax.plot(t, [r["risk_in_sample"] for r in recs], "o--", label="in sample")
+    val = [r["risk_validated"] for r in recs]
+    if all(r.get("risk_validated_ci95") for r in recs):
+        lo = [r["risk_validated_ci95"][0] for r in recs]
+        hi = [r["risk_validated_ci95"][1] for r in recs]
+        ax.fill_between(t, lo, hi, alpha=0.3, label="validated 95 % CI")
+    ax.plot(t, val, "s-", label="validated")
+    ax.set_xlabel("mission time [s]")
+    ax.set_ylabel("residual risk")
+    ax.legend()
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+def case_figures(outcome, outdir) -> dict:
+    """The paper's figure of a case (coverage, tracks, zones, risk in the title) and,
+    when the sea floor has ripples, the ripple function."""
+    r = outcome.result
+    mission = outcome.case.mission
+    val = r.validation
+    risk = f"{100 * val.risk:.2f} % (95 % CI {100 * val.ci95[0]:.2f}-{100 * val.ci95[1]:.2f} %)" if val else "-"
+    title = (f"case {outcome.case.name}, {len(mission.vehicles)} vehicle(s): residual risk {risk}\n"
+             f"mission time {r.mission_time_s:.1f} s, {outcome.solver_status}")
+    paths = {}
+    p = os.path.join(outdir, "coverage.png")
+    coverage_figure(mission, r.track, title, seafloor=mission.seafloor, path=p)
+    paths["coverage"] = p
+    for j, z in enumerate(mission.seafloor.zones, start=1):
+        p = os.path.join(outdir, f"ripple_{j}.png")
+        ripple_figure(z, mission.heading_bounds(mission.vehicles[0]), path=p)
+        paths[f"ripple_{j}"] = p
+    return paths
