@@ -1,4 +1,5 @@
-"""Mine countermeasures on the modelling language: the sensor and the sea floor.
+"""Mine countermeasures on the modelling language: the sensor, the sea floor, vehicles,
+search missions and their cases.
 
 The formulas are written once with :mod:`infmcm.dsl`'s intrinsic functions, so each one
 builds model expressions from model components and evaluates on floats and numpy arrays.
@@ -17,8 +18,19 @@ from .seafloor import (
     soft_box,
 )
 from .sensor import ForwardLookingSonar, smooth_window
+from .vehicle import NomotoVehicle
+from .mission import BoxArea, Evaluation, MissionResult, SearchMission, Track
+from .cases import Case, CaseOutcome
 
 __all__ = [
+    "BoxArea",
+    "Case",
+    "CaseOutcome",
+    "Evaluation",
+    "MissionResult",
+    "NomotoVehicle",
+    "SearchMission",
+    "Track",
     "ForwardLookingSonar",
     "Line",
     "Region",

@@ -220,8 +220,11 @@ class SearchMission:
                     ripple_terms.append(rv)
             states.append((x, y, psi, ripple_terms))
         gamma = self.exposure_rate(states, m.w[0], m.w[1])
+        # The exposure (expected number of detections) is integral_0^T gamma dt =
+        # integral_0^1 T gamma dtau; keeping T inside the integral gives the lifted
+        # exposures their natural scale and keeps d exp(-E)/dE in [-1, 0].
         m.risk = Constraint(
-            expect(exp(-m.tf * integral(gamma, m.tau, name="exposure")), m.w, name="risk") <= self.risk
+            expect(exp(-integral(m.tf * gamma, m.tau, name="exposure")), m.w, name="risk") <= self.risk
         )
         m.obj = Objective(m.tf, sense="min")
         return m
