@@ -147,7 +147,10 @@ class SearchMission:
         if not heading_bound > 0:
             raise ModelError("heading_bound must be positive (radians)")
         self.heading_bound = float(heading_bound)
-        lo, hi = tf_bounds
+        try:
+            lo, hi = (float(b) for b in tf_bounds)
+        except (TypeError, ValueError):
+            raise ModelError(f"tf_bounds {tf_bounds!r} must be a pair (lower, upper) of seconds") from None
         if not 0 < lo < hi:
             raise ModelError(f"tf_bounds {tf_bounds} must satisfy 0 < lower < upper")
         self.tf_bounds = (float(lo), float(hi))

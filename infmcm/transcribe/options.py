@@ -23,8 +23,9 @@ class FiniteDifference:
     """Finite differences on ``nfe`` uniform elements (``dae.finite_difference``).
 
     scheme ``backward`` (implicit Euler, order 1; integrals by the right-endpoint rule),
-    ``forward`` (explicit Euler, order 1; left-endpoint rule) or ``central`` (order 2;
-    trapezoidal rule).
+    ``forward`` (explicit Euler, order 1; left-endpoint rule) or ``central`` (Pyomo.DAE's
+    leapfrog x'(t_k) = (x_k+1 - x_k-1) / 2h, order 2, which leaves one end free: fix both ends;
+    integrals by the trapezoidal rule, not derived from the scheme).
     """
 
     nfe: int

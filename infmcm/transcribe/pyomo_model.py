@@ -161,6 +161,12 @@ def build_derivatives(t: Transcription):
         if key in t.derivs:
             continue
         var = d.variable
+        if len(d.wrt) > 1 and any(isinstance(t.time_options[p], Collocation) for p in d.wrt):
+            raise TranscriptionError(
+                f"'{d}': derivatives of order 2 or mixed derivatives are not transcribed "
+                "correctly by Pyomo.DAE's collocation; write the model as a first-order "
+                f"system (a new InfiniteVar v with deriv({var.label}, ...) == v)"
+            )
         wrt = tuple(t.sets[p] for p in d.wrt)
         dv = DerivativeVar(t.vars[var], wrt=wrt if len(wrt) > 1 else wrt[0])
         name = "d" + var.name + "_d" + "".join(p.name for p in d.wrt)
@@ -353,6 +359,8 @@ class PyomoWriter:
             inner = dict(env)
             for p, v in node.point.items():
                 inner[id(p)] = t.snap(p, v)
+            if isinstance(node.target, Deriv):
+                self._check_defined(node, inner)
             return self.expr(node.target, inner)
         if isinstance(node, Measure):
             lift = t.lifted.get(id(node))
@@ -361,6 +369,21 @@ class PyomoWriter:
                 return aux[self._index(node.params, env)] if node.params else aux
             return self.expand(node, env)
         raise TranscriptionError(f"cannot transcribe {type(node).__name__} '{node}'")
+
+    def _check_defined(self, node, env):
+        """A derivative value that no discretisation equation ties to its state (the
+        first point of backward and collocation schemes, the last of forward ones) is a
+        free variable: a condition on it would be silently void."""
+        d = node.target
+        dv = self.t.derivs[_deriv_key(d)]
+        disc = self.t.pyomo.component(dv.local_name + "_disc_eq")
+        idx = self._index(d.variable.parameters, env)
+        if disc is None or idx not in disc:
+            raise TranscriptionError(
+                f"'{node}': with this time scheme no discretisation equation defines "
+                f"{d} at that point, so a condition on it would have no effect; state it "
+                "through the state (e.g. an ODE constraint) or use a point the scheme defines"
+            )
 
     def _index(self, params, env):
         idx = tuple(env[id(p)] for p in params)

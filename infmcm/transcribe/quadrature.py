@@ -4,13 +4,15 @@ For an element [a, b] of length h the scheme's own nodes carry the weights:
 
 * backward differences: the node b, weight h (z_{k+1} = z_k + h g_{k+1});
 * forward differences: the node a, weight h;
-* central differences: a and b, weight h/2 each (trapezoid);
+* central differences (Pyomo.DAE's leapfrog): the trapezoid, a and b with weight h/2
+  each; second order like the scheme, but not derived from it;
 * Radau collocation: the ncp Radau nodes in (a, b], the interpolatory (Radau) weights,
   exact for polynomials of degree 2 ncp - 2;
 * Legendre collocation: the ncp Gauss nodes inside (a, b), the Gauss weights, exact for
   degree 2 ncp - 1; element ends get weight 0.
 
-So ``integral(g, tau)`` equals what the scheme would give for a state ``z' = g``.
+So ``integral(g, tau)`` equals what the scheme would give for a state ``z' = g``
+(except for central differences, see above).
 
 Pyomo.DAE stores collocation points rounded to 6 decimals, but its collocation equations
 use the exact roots: :func:`scheme_points` recovers the exact positions, at which the

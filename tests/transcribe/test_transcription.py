@@ -258,3 +258,48 @@ def test_starts_are_clipped_into_bounds_and_evaluated_per_point():
     tr = transcribe(m, time=im.FiniteDifference(4), samples=im.MonteCarlo(3, seed=5))
     np.testing.assert_allclose([tr.vars[m.x][t].value for t in tr.grid[m.tau]], [0, 0.25, 0.5, 0.5, 0.5])
     np.testing.assert_allclose([tr.vars[m.y][j].value for j in range(3)], 10 * tr.samples[m.w].points[:, 0])
+
+
+def _ode_model():
+    import infmcm as im
+
+    m = im.InfiniteModel("deriv-conditions")
+    m.t = im.InfiniteParameter(im.Interval(0, 1))
+    m.x = im.InfiniteVar(m.t)
+    m.v = im.InfiniteVar(m.t, bounds=(-1, 1))
+    m.ode = im.Constraint(im.deriv(m.x, m.t) == m.v)
+    m.obj = im.Objective(m.x(1))
+    return m
+
+
+@pytest.mark.parametrize("opt", ["radau", "backward"])
+def test_condition_on_undefined_derivative_point_is_an_error(opt):
+    import infmcm as im
+
+    m = _ode_model()
+    m.c = im.Constraint(im.deriv(m.x, m.t)(0) == 0)
+    time = im.Collocation(4, 2) if opt == "radau" else im.FiniteDifference(4)
+    with pytest.raises(im.TranscriptionError, match="no discretisation equation defines"):
+        m.solve(time=time, progress=False)
+
+
+def test_condition_on_defined_derivative_point_is_kept():
+    import infmcm as im
+
+    m = _ode_model()
+    m.x0 = im.Constraint(m.x(0) == 0)
+    m.c = im.Constraint(im.deriv(m.x, m.t)(1) == 0.25)
+    res = m.solve(time=im.FiniteDifference(4), progress=False)
+    assert res.value(m.v)[-1] == pytest.approx(0.25, abs=1e-7)
+
+
+def test_second_order_derivative_with_collocation_is_an_error():
+    import infmcm as im
+
+    m = im.InfiniteModel("second-order")
+    m.t = im.InfiniteParameter(im.Interval(0, 1))
+    m.x = im.InfiniteVar(m.t)
+    m.ode = im.Constraint(im.deriv(m.x, m.t, 2) == -m.x)
+    m.obj = im.Objective(m.x(1))
+    with pytest.raises(im.TranscriptionError, match="first-order system"):
+        m.solve(time=im.Collocation(4, 2), progress=False)
