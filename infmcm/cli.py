@@ -97,6 +97,7 @@ def _num(v):
 
 def format_table(rec) -> str:
     pct = lambda v: "-" if v is None else f"{100 * v:.2f} %"
+    sec = lambda v: "-" if v is None else f"{v:.2f} s"
     ci = rec["risk_validated_ci95"]
     ref = rec.get("reference") or {}
     rows = [
@@ -108,8 +109,8 @@ def format_table(rec) -> str:
         ("residual risk, validated", f"{pct(rec['risk_validated'])}  (95 % CI {pct(ci[0])} - {pct(ci[1])}, "
                                      f"{rec['validation_n_samples']} fresh samples, {rec['validation_n_time']} time points)"
          if ci else "-"),
-        ("mission time", f"{rec['mission_time_s']:.2f} s"),
-        ("computation time", f"{rec['compute_time_s']:.2f} s"),
+        ("mission time", sec(rec["mission_time_s"])),
+        ("computation time", sec(rec["compute_time_s"])),
         ("IPOPT iterations", rec["iterations"]),
         ("grid", f"{rec['n_time']} time points x {rec['n_samples']} samples"),
     ]

@@ -38,8 +38,9 @@ CONTINUATION = (0.8, 0.4, 0.2, 0.1)
 
 
 #: Turn-rate bound (deg/s). The paper gives none; without one the optimiser spins a
-#: vehicle on the spot between grid points and sweeps its sonar round like a radar
-#: (measured: a 287 s "mission" at 10 elements whose risk on a fine grid was 91 %).
+#: vehicle on the spot between grid points and sweeps its sonar round like a radar (seen
+#: on coarse grids: a short "mission" whose risk, re-simulated on a fine grid, was far
+#: above the in-sample one).
 #: 3 deg/s is a 48 m turning radius at 2.5 m/s.
 TURN_RATE_MAX_DEG_S = 3.0
 

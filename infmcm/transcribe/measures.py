@@ -4,11 +4,11 @@ The rule for ``MeasureForm.AUTO``: a measure is *lifted* when it stands inside a
 measure or inside a nonlinear operation (a function, a product with a variable
 expression, a denominator, a power); otherwise it is *expanded* into the enclosing sum.
 
-Why: ``expect(exp(-tf * integral(g(x, w), tau)), w)`` expanded would put all N time
-points of one sample inside one exponential, a dense N x N Hessian block per sample
-(measured: 26 s per IPOPT iteration at 50 x 200 in ASL). Lifted, each sample gets one
-auxiliary variable E_j with the linear-in-terms equality ``E_j == sum_i q_i g(x_i, w_j)``,
-whose Hessian is block diagonal over time points (0.4 s per iteration).
+Why: ``expect(exp(-integral(tf * g(x, w), tau)), w)`` expanded puts all N time points
+of one sample inside one exponential, a dense N x N Hessian block per sample. Lifted,
+each sample gets one auxiliary variable E_j with the linear-in-terms equality
+``E_j == sum_i q_i tf g(x_i, w_j)``, whose Hessian is block diagonal over time points.
+``benchmarks/measure_forms.py`` measures both.
 """
 
 from __future__ import annotations

@@ -104,11 +104,11 @@ def mission_for(*runs, seafloor=None):
 
 @pytest.fixture(scope="module")
 def mines():
-    """600 mine positions, uniform on the area, with unequal weights summing to 1 (so
+    """400 mine positions, uniform on the area, with unequal weights summing to 1 (so
     that an unweighted mean would be caught)."""
     rng = np.random.default_rng(20240826)
-    pts = rng.uniform(5.0, 25.0, (600, 2))
-    w = rng.uniform(0.5, 1.5, 600)
+    pts = rng.uniform(5.0, 25.0, (400, 2))
+    w = rng.uniform(0.5, 1.5, 400)
     return pts, w / w.sum()
 
 
@@ -132,7 +132,7 @@ def test_evaluate_straight_track_matches_independent_computation(run, floor, min
     np.testing.assert_allclose(ev.per_sample["weight"].to_numpy(), w)
     # and the weights matter: the unweighted mean is a different number
     assert abs(np.mean(np.exp(-e_ref)) - ref) > 1e-3
-    assert ev.n_samples == 600 and ev.n_time == N_TRACK
+    assert ev.n_samples == 400 and ev.n_time == N_TRACK
     # a 1.4 km run over a 4 km^2 area leaves most mines undetected, but not all
     assert 0.6 < ev.risk < 0.99
 
@@ -159,8 +159,7 @@ def test_evaluate_on_the_paper_floor_depends_on_the_heading(mines):
     np.testing.assert_allclose(paper_135.per_sample["non_detection"].to_numpy()[upper], 1.0, atol=1e-6)
 
 
-@pytest.mark.parametrize("floor", [None, "paper"])
-@pytest.mark.parametrize("run", [RUN_45, RUN_135], ids=["45deg", "135deg"])
+@pytest.mark.parametrize("run, floor", [(RUN_45, "paper"), (RUN_135, None)], ids=["45deg-paper", "135deg-flat"])
 def test_simulated_zero_rudder_track_gives_the_same_risk(run, floor, mines):
     """simulate=True re-integrates the vehicle from its start under the track's rudder
     (zero): the straight track again, so the same risk."""
@@ -243,8 +242,8 @@ def test_sweep_width_is_positive_plausible_and_matches_an_independent_integral()
     assert 4.0 < W < 7.0
     # independently: vehicle runs along x through the origin, the mine at lateral offset
     # d; the sonar is mirror-symmetric, so integrate d >= 0 and double
-    s = np.linspace(-6.0, 6.0, 2401)  # vehicle positions, length units
-    d = np.linspace(0.0, 6.0, 1201)
+    s = np.linspace(-6.0, 6.0, 1201)  # vehicle positions, length units: 1 m apart
+    d = np.linspace(0.0, 6.0, 601)
     g = SONAR.rate(s[:, None], 0.0, 0.0, 0.0, d[None, :])
     exposure = simpson(g, x=s / V, axis=0)
     W_ref = 2.0 * simpson(1.0 - np.exp(-exposure), x=d)

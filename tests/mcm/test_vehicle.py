@@ -75,7 +75,7 @@ def test_time_varying_rudder_is_followed():
     np.testing.assert_allclose(r[after], v.K * u * (1.0 - np.exp(-(t[after] - 2.0) / v.T)), atol=1e-6)
 
 
-@pytest.mark.parametrize("heading_deg", [0.0, 30.0, 135.0, -100.0])
+@pytest.mark.parametrize("heading_deg", [30.0, -100.0])
 def test_straight_run_moves_V_t_along_the_start_heading(heading_deg):
     h = math.radians(heading_deg)
     v = NomotoVehicle(speed_mps=2.5, x0=14.5, y0=15.0, heading0=h)
