@@ -133,8 +133,12 @@ def test_detection_map_agrees_with_evaluate_and_sees_no_ripples_along_the_crests
     np.testing.assert_allclose(P.ravel(), 1.0 - ev.per_sample["non_detection"].to_numpy(), atol=1e-12)
     ripples = Y > X + 0.5
     assert P[ripples].max() < 1e-6
-    # in the free zone, within 1 unit of the track and more than 0.5 units past its start
+    # in the free zone, within 1 unit of the track and more than 1 unit past its start
     along = (-(X - 17.0) + (Y - 11.0)) / math.sqrt(2)
     across = ((X - 17.0) + (Y - 11.0)) / math.sqrt(2)
-    free = (Y < X - 0.5) & (np.abs(across) < 1.0) & (along > 0.5)
+    free = (Y < X - 0.5) & (np.abs(across) < 1.0) & (along > 1.0)
     assert free.sum() >= 10 and P[free].min() > 0.99
+    # but a mine ahead of the start closer than the vertical window's 134 m minimum range
+    # (the L1 range of (16.5, 11.5) is 100 m) is never seen: the vehicle only closes in
+    i, j = np.argmin(np.abs(Y[:, 0] - 11.5)), np.argmin(np.abs(X[0] - 16.5))
+    assert (X[i, j], Y[i, j]) == (16.5, 11.5) and P[i, j] < 1e-6
