@@ -24,8 +24,9 @@ class MeasureForm(enum.Enum):
     """How the transcription evaluates a measure."""
 
     AUTO = "auto"
-    """Let the transcription choose: ``lift`` for a measure inside another measure or
-    inside a nonlinear function, ``expand`` otherwise."""
+    """Let the transcription choose: ``kernel`` for an eligible expectation on a large
+    grid; ``lift`` for a measure inside another measure or inside a nonlinear function;
+    ``expand`` otherwise."""
 
     EXPAND = "expand"
     """Write the weighted sum into the enclosing expression. Cheap for a measure used
@@ -36,6 +37,13 @@ class MeasureForm(enum.Enum):
     """Introduce one auxiliary variable per value of the parameters the measure still
     depends on, with the equality ``aux == weighted sum``. The sum is linear in its
     terms, so each term's Hessian touches one support point: the Hessian stays sparse."""
+
+    KERNEL = "kernel"
+    """Evaluate the measure as one vectorised block with exact first and second
+    derivatives (a PyNumero grey box): for an expectation, with no free parameter, of a
+    function of one time integral, E_w[F(integral g(z(t), theta, t, w) dt, theta, w)]
+    (see :mod:`infmcm.transcribe.kernels`). ``auto`` picks it when the grid has at least
+    2000 (time point, sample) pairs; elsewhere the measure falls back to ``auto``'s rule."""
 
     @classmethod
     def parse(cls, value) -> "MeasureForm":

@@ -17,13 +17,16 @@ from ..dsl.expressions import Add, Call, Div, Expr, Mul, Neg, Pow, walk
 from ..dsl.measures import Measure, MeasureForm
 from ..dsl.variables import InfiniteVar, Var
 from ..errors import ModelError
+from .kernels import KERNEL_MIN_POINTS
 
 
 class FormPlanner:
     """Walks the model's expressions and records each measure's form."""
 
-    def __init__(self, default: MeasureForm = MeasureForm.AUTO):
+    def __init__(self, default: MeasureForm = MeasureForm.AUTO, kernel_size=None):
         self.default = MeasureForm.parse(default)
+        #: measure -> (time points x samples) if it has the kernel's shape, else None
+        self.kernel_size = kernel_size or (lambda m: None)
         self.forms: dict[int, MeasureForm] = {}
         self.measures: dict[int, Measure] = {}
         self._has_vars: dict[int, bool] = {}
@@ -37,6 +40,17 @@ class FormPlanner:
     def visit(self, node: Expr, nonlinear=False, in_measure=False):
         if isinstance(node, Measure):
             requested = node.form if node.form is not MeasureForm.AUTO else self.default
+            if requested in (MeasureForm.AUTO, MeasureForm.KERNEL):
+                size = self.kernel_size(node)
+                if size is not None and (requested is MeasureForm.KERNEL or size >= KERNEL_MIN_POINTS):
+                    self.forms[id(node)] = MeasureForm.KERNEL
+                    self.measures[id(node)] = node
+                    for inner in walk(node.body):
+                        if isinstance(inner, Measure):
+                            self.forms[id(inner)] = MeasureForm.KERNEL
+                            self.measures[id(inner)] = inner
+                    return
+                requested = MeasureForm.AUTO
             if requested is MeasureForm.AUTO:
                 form = MeasureForm.LIFT if (nonlinear or in_measure) else MeasureForm.EXPAND
             else:
@@ -64,6 +78,13 @@ class FormPlanner:
         else:
             for c in node.children:
                 self.visit(c, nonlinear, in_measure)
+
+    def kernels(self) -> list[Measure]:
+        """Measures evaluated by a kernel block (outermost only)."""
+        inner = {id(n) for m in self.measures.values() if self.forms[id(m)] is MeasureForm.KERNEL
+                 for n in walk(m.body) if isinstance(n, Measure)}
+        return [m for k, m in self.measures.items()
+                if self.forms[k] is MeasureForm.KERNEL and k not in inner]
 
     def lifted(self) -> list[Measure]:
         """Lifted measures, innermost first."""

@@ -34,7 +34,7 @@ from ..dsl.parameters import InfiniteParameter, Parameter, RandomComponent, Rand
 from ..dsl.variables import Deriv, InfiniteVar, PointEval, Var
 from ..errors import ModelError, TranscriptionError
 from ..sampling import SampleRule, Samples
-from . import quadrature
+from . import kernels, quadrature
 from .measures import FormPlanner
 from .options import Collocation, FiniteDifference
 
@@ -55,6 +55,7 @@ class Transcription:
     vars: dict = field(default_factory=dict)  #: Var / InfiniteVar / Parameter -> Pyomo
     derivs: dict = field(default_factory=dict)  #: (var, wrt) key -> DerivativeVar
     lifted: dict = field(default_factory=dict)  #: id(measure) -> (measure, aux var)
+    kernels: dict = field(default_factory=dict)  #: id(measure) -> (measure, output var, kernel)
     forms: dict = field(default_factory=dict)  #: id(measure) -> (measure, MeasureForm)
     constraints: dict = field(default_factory=dict)  #: Constraint -> Pyomo constraint
     seconds: dict = field(default_factory=dict)  #: step name -> seconds
@@ -363,6 +364,9 @@ class PyomoWriter:
                 self._check_defined(node, inner)
             return self.expr(node.target, inner)
         if isinstance(node, Measure):
+            kern = t.kernels.get(id(node))
+            if kern is not None:
+                return kern[1]
             lift = t.lifted.get(id(node))
             if lift is not None:
                 aux = lift[1]
@@ -403,13 +407,28 @@ class PyomoWriter:
         return pyo.quicksum(terms)
 
 
+def _kernel_size(t):
+    def size(measure):
+        found = kernels.match(measure)
+        if found is None:
+            return None
+        integ = found[0]
+        n_t = int(np.count_nonzero(t.quad[integ.parameter]))
+        return n_t * t.samples[measure.parameter].n
+    return size
+
+
 def build_measures(t: Transcription, writer: PyomoWriter, default_form: MeasureForm):
-    planner = FormPlanner(default_form)
+    planner = FormPlanner(default_form, _kernel_size(t))
     for _, expr in t.model.expressions():
         planner.visit(expr)
     for key, form in planner.forms.items():
         t.forms[key] = (planner.measures[key], form)
     pm = t.pyomo
+    for k, m in enumerate(planner.kernels()):
+        name = _pyomo_name(pm, (m.name or f"{m.symbol}_{k}") + "_kernel")
+        out, kernel = kernels.build_kernel_block(t, m, name)
+        t.kernels[id(m)] = (m, out, kernel)
     lifted = planner.lifted()
     for k, m in enumerate(lifted):
         name = m.name or f"{m.symbol}_{k}"

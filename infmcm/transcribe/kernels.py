@@ -1,0 +1,305 @@
+"""Vectorised measure kernels: E_w[F(integral g(z(t), theta, t, w) dt, theta, w)] as one block.
+
+The pattern: an expectation with no free parameter whose body F contains one integral
+over an interval parameter tau; the integrand g depends on infinite variables over tau
+alone (z), finite variables (theta), tau and w; F outside the integral depends on w and
+theta only. Nothing in it is specific to any application: any DSL expression of that
+shape gets the kernel.
+
+With q_i the quadrature weights and p_j the sample weights,
+
+    E_j = sum_i q_i g(z_i, theta, t_i, w_j),     R = sum_j p_j F(E_j, theta, w_j).
+
+The integrand is evaluated for all (i, j) at once with second-order forward jets
+(:mod:`infmcm.transcribe.jets`), so gradients and Hessians are exact. The Hessian uses
+the structure: with G_j = dE_j/du (a row over the inputs u = (z_1..z_N, theta)),
+
+    d2R/du2 = G^T diag(p F'') G                    (dense, one matrix product)
+            + sum_j p_j F'_j d2E_j/du2             (block diagonal over time points,
+                                                     plus the theta rows)
+            + F' theta cross terms + sum_j p_j d2F/dtheta2.
+
+The block joins the Pyomo model as a PyNumero ``ExternalGreyBoxBlock`` whose inputs are
+the model's own variables; the dynamics stay in Pyomo.DAE.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+
+from ..dsl.expressions import walk
+from ..dsl.measures import Expectation, Integral, Measure
+from ..dsl.parameters import InfiniteParameter, Parameter, RandomComponent, RandomParameter
+from ..dsl.variables import Deriv, InfiniteVar, PointEval, Var
+from ..errors import TranscriptionError
+from .jets import Jet, JetEvaluator
+
+#: The default form picks the kernel when (time points with weight) x samples >= this.
+KERNEL_MIN_POINTS = 2000
+
+
+def match(measure):
+    """(integral, z_vars, thetas) if ``measure`` has the kernel's shape, else None."""
+    if not isinstance(measure, Expectation) or measure.params:
+        return None
+    w = measure.parameter
+    inner = [n for n in walk(measure.body) if isinstance(n, Measure)]
+    if len(inner) != 1 or not isinstance(inner[0], Integral):
+        return None
+    integ = inner[0]
+    tau = integ.parameter
+    z, thetas = [], []
+    for n in walk(integ.body):
+        if isinstance(n, (Measure, Deriv, PointEval)):
+            return None
+        if isinstance(n, InfiniteVar):
+            if len(n.parameters) != 1 or n.parameters[0] is not tau:
+                return None
+            z.append(n)
+        elif isinstance(n, Var):
+            thetas.append(n)
+        elif isinstance(n, (InfiniteParameter, RandomParameter)) and n is not tau and n is not w:
+            return None
+        elif isinstance(n, RandomComponent) and n.parameter is not w:
+            return None
+    # F outside the integral: w, finite variables and data only
+    stack, seen = [measure.body], set()
+    while stack:
+        n = stack.pop()
+        if id(n) in seen or n is integ:
+            continue
+        seen.add(id(n))
+        if isinstance(n, (InfiniteVar, Deriv, PointEval, Measure, InfiniteParameter)):
+            return None
+        if isinstance(n, RandomParameter) and n is not w:
+            return None
+        if isinstance(n, RandomComponent) and n.parameter is not w:
+            return None
+        if isinstance(n, Var):
+            thetas.append(n)
+        stack.extend(n.children)
+    order = lambda c: c._order
+    z = sorted({id(v): v for v in z}.values(), key=order)
+    thetas = sorted({id(v): v for v in thetas}.values(), key=order)
+    return integ, z, thetas
+
+
+class IntegralExpectationKernel:
+    """Value, gradient and Hessian of R(u) for one matched measure on a transcription grid."""
+
+    def __init__(self, measure, integ, z, thetas, times, qweights, points, pweights, chunk=None):
+        self.measure, self.integ, self.z, self.thetas = measure, integ, z, thetas
+        keep = np.asarray(qweights) != 0.0
+        self.times = np.asarray(times, dtype=float)[keep]
+        self.q = np.asarray(qweights, dtype=float)[keep]
+        self.keep = keep
+        self.points = np.asarray(points, dtype=float)
+        self.p = np.asarray(pweights, dtype=float)
+        self.N, self.Kz, self.nth = len(self.times), len(z), len(thetas)
+        self.n = self.N * self.Kz + self.nth
+        K = self.Kz + self.nth
+        # memory per chunk ~ K^2 N chunk doubles for the integrand's Hessian
+        self.chunk = chunk or int(max(8, min(len(self.p), 2e7 / max(1, K * K * self.N))))
+        self._u = None
+        self._cache = None
+
+    # ---------------------------------------------------------------- evaluation
+    def _leaf_g(self, zvals, theta, pts):
+        K = self.Kz + self.nth
+        index_z = {id(v): k for k, v in enumerate(self.z)}
+        index_t = {id(v): k for k, v in enumerate(self.thetas)}
+        tau, w = self.integ.parameter, self.measure.parameter
+
+        def unit(k):
+            e = np.zeros((K, 1, 1))
+            e[k] = 1.0
+            return e
+
+        def leaf(n):
+            if isinstance(n, InfiniteVar):
+                k = index_z[id(n)]
+                return Jet(zvals[:, k][:, None], unit(k))
+            if isinstance(n, Var):
+                k = self.Kz + index_t[id(n)]
+                return Jet(np.asarray(theta[index_t[id(n)]]), unit(k))
+            if isinstance(n, Parameter):
+                return Jet(np.asarray(n.value))
+            if n is tau:
+                return Jet(self.times[:, None])
+            if isinstance(n, RandomComponent):
+                return Jet(pts[:, n.index][None, :])
+            if n is w:
+                return Jet(pts[:, 0][None, :])
+            return None
+
+        return leaf
+
+    def _leaf_f(self, E, theta, pts):
+        KF = 1 + self.nth
+        index_t = {id(v): k for k, v in enumerate(self.thetas)}
+        w = self.measure.parameter
+
+        def unit(k):
+            e = np.zeros((KF, 1))
+            e[k] = 1.0
+            return e
+
+        def leaf(n):
+            if n is self.integ:
+                return Jet(E, unit(0))
+            if isinstance(n, Var):
+                return Jet(np.asarray(theta[index_t[id(n)]]), unit(1 + index_t[id(n)]))
+            if isinstance(n, Parameter):
+                return Jet(np.asarray(n.value))
+            if isinstance(n, RandomComponent):
+                return Jet(pts[:, n.index])
+            if n is w:
+                return Jet(pts[:, 0])
+            return None
+
+        return leaf
+
+    def evaluate(self, u):
+        """(R, gradient (n,), Hessian (n, n)) at inputs u = (z by time then variable, theta)."""
+        u = np.asarray(u, dtype=float)
+        if self._u is not None and np.array_equal(u, self._u):
+            return self._cache
+        N, Kz, nth, n = self.N, self.Kz, self.nth, self.n
+        zvals = u[: N * Kz].reshape(N, Kz)
+        theta = u[N * Kz:]
+        K = Kz + nth
+        R = 0.0
+        grad = np.zeros(n)
+        H = np.zeros((n, n))
+        block = np.zeros((N, Kz, Kz))
+        cross = np.zeros((N, Kz, nth))
+        tt = np.zeros((nth, nth))
+        for a in range(0, len(self.p), self.chunk):
+            pts = self.points[a:a + self.chunk]
+            pw = self.p[a:a + self.chunk]
+            M = len(pw)
+            gj = JetEvaluator(self._leaf_g(zvals, theta, pts)).evaluate(self.integ.body)
+            gv = np.broadcast_to(gj.v, (N, M))
+            gg = np.zeros((K, N, M)) if gj.g is None else np.broadcast_to(gj.g, (K, N, M))
+            gh = None if gj.h is None else np.broadcast_to(gj.h, (K, K, N, M))
+            E = self.q @ gv  # (M,)
+            fj = JetEvaluator(self._leaf_f(E, theta, pts)).evaluate(self.measure.body)
+            KF = 1 + nth
+            fv = np.broadcast_to(fj.v, (M,))
+            fg = np.zeros((KF, M)) if fj.g is None else np.broadcast_to(fj.g, (KF, M))
+            fh = np.zeros((KF, KF, M)) if fj.h is None else np.broadcast_to(fj.h, (KF, KF, M))
+            R += float(pw @ fv)
+            # G: dE_j/du, (M, n)
+            G = np.empty((M, n))
+            G[:, : N * Kz] = (self.q[None, :, None] * np.transpose(gg[:Kz], (2, 1, 0))).reshape(M, N * Kz)
+            G[:, N * Kz:] = np.einsum("i,kij->jk", self.q, gg[Kz:]) if nth else np.zeros((M, 0))
+            fI = pw * fg[0]
+            grad += G.T @ fI
+            if nth:
+                grad[N * Kz:] += fg[1:] @ pw
+            H += (G.T * (pw * fh[0, 0])) @ G
+            if nth:
+                # F_I,theta cross terms
+                ct = G.T @ (pw[:, None] * fh[0, 1:].T)  # (n, nth)
+                H[:, N * Kz:] += ct
+                H[N * Kz:, :] += ct.T
+                tt += np.einsum("j,abj->ab", pw, fh[1:, 1:])
+            if gh is not None:
+                wq = fI  # p_j F'_j
+                block += np.einsum("j,i,klij->ikl", wq, self.q, gh[:Kz, :Kz])
+                if nth:
+                    cross += np.einsum("j,i,kmij->ikm", wq, self.q, gh[:Kz, Kz:])
+                    tt += np.einsum("j,i,abij->ab", wq, self.q, gh[Kz:, Kz:])
+        for i in range(N):
+            s = slice(i * Kz, (i + 1) * Kz)
+            H[s, s] += block[i]
+            if nth:
+                H[s, N * Kz:] += cross[i]
+                H[N * Kz:, s] += cross[i].T
+        if nth:
+            H[N * Kz:, N * Kz:] += tt
+        self._u = u.copy()
+        self._cache = (R, grad, H)
+        return self._cache
+
+
+def grey_box_class():
+    """The ExternalGreyBoxModel subclass (imported lazily: PyNumero needs its libraries)."""
+    from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxModel
+
+    class KernelGreyBox(ExternalGreyBoxModel):
+        def __init__(self, kernel, u0, name):
+            self.kernel = kernel
+            self._u = np.asarray(u0, dtype=float)
+            self._lam = np.zeros(1)
+            self._name = name
+            self._rows, self._cols = np.tril_indices(kernel.n)
+
+        def input_names(self):
+            return [f"u[{k}]" for k in range(self.kernel.n)]
+
+        def output_names(self):
+            return [self._name]
+
+        def equality_constraint_names(self):
+            return []
+
+        def finalize_block_construction(self, pyomo_block):
+            R, _, _ = self.kernel.evaluate(self._u)
+            pyomo_block.outputs[self._name].value = R
+
+        def set_input_values(self, input_values):
+            self._u = np.asarray(input_values, dtype=float).copy()
+
+        def set_output_constraint_multipliers(self, output_con_multiplier_values):
+            self._lam = np.asarray(output_con_multiplier_values, dtype=float).copy()
+
+        def evaluate_outputs(self):
+            return np.array([self.kernel.evaluate(self._u)[0]])
+
+        def evaluate_jacobian_outputs(self):
+            g = self.kernel.evaluate(self._u)[1]
+            n = self.kernel.n
+            return sparse.coo_matrix((g, (np.zeros(n, dtype=int), np.arange(n))), shape=(1, n))
+
+        def evaluate_hessian_outputs(self):
+            H = self.kernel.evaluate(self._u)[2]
+            n = self.kernel.n
+            data = self._lam[0] * H[self._rows, self._cols]
+            return sparse.coo_matrix((data, (self._rows, self._cols)), shape=(n, n))
+
+    return KernelGreyBox
+
+
+def build_kernel_block(t, measure, name):
+    """Add the grey-box block of ``measure`` to the Pyomo model; return its output var."""
+    from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxBlock
+
+    integ, z, thetas = match(measure)
+    tau, w = integ.parameter, measure.parameter
+    grid = t.grid[tau]
+    times = np.asarray(t.points[tau], dtype=float)
+    kernel = IntegralExpectationKernel(measure, integ, z, thetas, times, t.quad[tau],
+                                       t.samples[w].points, t.samples[w].weights)
+    inputs, u0 = [], []
+    kept = [g for g, k in zip(grid, kernel.keep) if k]
+    for tp in kept:
+        for v in z:
+            vd = t.vars[v][tp]
+            inputs.append(vd)
+            u0.append(vd.value if vd.value is not None else 0.0)
+    for v in thetas:
+        inputs.append(t.vars[v])
+        u0.append(t.vars[v].value if t.vars[v].value is not None else 0.0)
+    Model = grey_box_class()
+    blk = ExternalGreyBoxBlock()
+    t.pyomo.add_component(name, blk)
+    blk.set_external_model(Model(kernel, u0, "value"), inputs=inputs)
+    out = blk.outputs["value"]
+    if not np.isfinite(out.value if out.value is not None else np.nan):
+        raise TranscriptionError(f"kernel '{name}' is not finite at the start values")
+    return out, kernel
+
+
+__all__ = ["IntegralExpectationKernel", "KERNEL_MIN_POINTS", "build_kernel_block", "match"]
