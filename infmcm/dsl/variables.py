@@ -92,12 +92,24 @@ class InfiniteVar(_VarBase):
 
     ``InfiniteVar(m.tau, bounds=(-1, 1), start=0.0)``; ``InfiniteVar(m.tau, m.w)`` for a
     variable that may differ per time point and per sample of ``w``.
+
+    ``piecewise="constant"`` makes the variable constant on each finite element of its
+    interval parameters (a zero-order-hold control): under collocation Pyomo.DAE's
+    ``reduce_collocation_points`` ties its collocation values together; finite
+    differences have one value per element already. Controls that may change at every
+    collocation point let the optimiser exploit the discretisation of stiff dynamics.
     """
 
     kind = "infinite variable"
 
-    def __init__(self, *parameters, bounds=None, start=None):
+    def __init__(self, *parameters, bounds=None, start=None, piecewise=None):
         super().__init__(bounds, start)
+        if piecewise not in (None, "constant"):
+            raise ModelError(
+                f"InfiniteVar piecewise={piecewise!r}: give None (a value per support point) "
+                "or 'constant' (one value per finite element, a zero-order-hold control)"
+            )
+        self.piecewise = piecewise
         if not parameters:
             raise ModelError(
                 "InfiniteVar needs at least one infinite parameter, e.g. "

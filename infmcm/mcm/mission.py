@@ -206,8 +206,11 @@ class SearchMission:
             rmax = v.turn_rate_max
             r = m.add(f"r{k}", InfiniteVar(m.tau, bounds=None if rmax is None else (-rmax, rmax),
                                            start=start_of("r")))
+            # The rudder is held constant on each element: a rudder free at every
+            # collocation point lets the optimiser exploit the stiff Nomoto dynamics
+            # (T = 0.5 s against elements of tens of seconds) between grid points.
             u = m.add(f"u{k}", InfiniteVar(m.tau, bounds=(-v.rudder_max, v.rudder_max),
-                                           start=start_of("u")))
+                                           start=start_of("u"), piecewise="constant"))
             rhs = v.rhs((x, y, psi, r), u, unit)
             for name, var, f in (("x", x, rhs[0]), ("y", y, rhs[1]), ("psi", psi, rhs[2]), ("r", r, rhs[3])):
                 m.add(f"d{name}{k}", Constraint(deriv(var, m.tau) == m.tf * f))
@@ -314,7 +317,8 @@ class SearchMission:
             if isinstance(time, Collocation):
                 st["u"][0] = np.nan
             states.append(st)
-        hold = "right" if isinstance(time, FiniteDifference) and time.scheme == "backward" else "linear"
+        # piecewise-constant rudder: on (t_k-1, t_k] it takes the value at t_k
+        hold = "right" if (isinstance(time, Collocation) or time.scheme == "backward") else "linear"
         return Track(tau * tf, states, tf, rudder_hold=hold)
 
     # ------------------------------------------------------------------ evaluate

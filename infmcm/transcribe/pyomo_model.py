@@ -179,9 +179,14 @@ def discretise(t: Transcription):
     for p in t.model.infinite_parameters:
         opt = t.time_options[p]
         cset = t.sets[p]
-        pyo.TransformationFactory(opt.pyomo_transformation).apply_to(
-            t.pyomo, wrt=cset, **opt.pyomo_arguments()
-        )
+        transformation = pyo.TransformationFactory(opt.pyomo_transformation)
+        transformation.apply_to(t.pyomo, wrt=cset, **opt.pyomo_arguments())
+        if isinstance(opt, Collocation) and opt.ncp > 1:
+            for v in t.model.infinite_variables:
+                if v.piecewise == "constant" and any(q is p for q in v.parameters):
+                    transformation.reduce_collocation_points(
+                        t.pyomo, var=t.vars[v], ncp=1, contset=cset
+                    )
         pts = list(cset.ordered_data())
         elements = cset.get_finite_elements()
         exact = quadrature.scheme_points(

@@ -468,8 +468,8 @@ def test_track_from_an_unsolved_transcription_is_the_initial_guess():
             # (to 1e-5 relative: the start values are taken at Pyomo's rounded grid keys)
             np.testing.assert_allclose(st[key], np.interp(track.times_s, guess.times_s, g[key]), rtol=1e-5)
         assert np.isnan(st["u"][0]) and np.all(np.isfinite(st["u"][1:]))
-    # the rudder of a collocation track is read linearly, skipping the NaN
-    assert track.rudder_hold == "linear"
+    # the rudder is constant on each element: read as held from the element's end
+    assert track.rudder_hold == "right"
     f = track.rudder(0)
     assert np.isfinite(f(0.0)) and f(track.times_s[2]) == pytest.approx(track.states[0]["u"][2])
 

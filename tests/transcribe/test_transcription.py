@@ -303,3 +303,20 @@ def test_second_order_derivative_with_collocation_is_an_error():
     m.obj = im.Objective(m.x(1))
     with pytest.raises(im.TranscriptionError, match="first-order system"):
         m.solve(time=im.Collocation(4, 2), progress=False)
+
+
+def test_piecewise_constant_control_is_constant_on_each_element():
+    m = im.InfiniteModel("zoh")
+    m.t = im.InfiniteParameter(im.Interval(0, 1))
+    m.x = im.InfiniteVar(m.t)
+    m.u = im.InfiniteVar(m.t, bounds=(-1, 1), piecewise="constant")
+    m.ode = im.Constraint(im.deriv(m.x, m.t) == m.u)
+    m.x0 = im.Constraint(m.x(0) == 0)
+    # track sin(2 pi t): a free control would follow it within each element
+    m.obj = im.Objective(im.integral((m.x - 0.2 * im.sin(6.283185307179586 * m.t)) ** 2, m.t))
+    res = m.solve(time=im.Collocation(nfe=4, ncp=3), progress=False)
+    u = res.value(m.u)[1:].reshape(4, 3)  # the 3 Radau points of each element
+    assert np.ptp(u, axis=1).max() < 1e-7
+    assert np.ptp(u[:, 0]) > 0.1  # but it changes between elements
+    with pytest.raises(ModelError, match="piecewise"):
+        im.InfiniteVar(m.t, piecewise="linear")
