@@ -2,7 +2,8 @@
 
     infmcm list SCENARIO.py
     infmcm run SCENARIO.py --case NAME [--vehicles N] [--n-time N] [--n-samples M]
-               [--seed S] [--out DIR] [--json FILE] [--quiet]
+               [--seed S] [--strategy time_search|direct] [--out DIR] [--json FILE]
+               [--quiet]
 
 ``run`` solves (or evaluates) one case, prints a results table like the paper's, writes
 the trajectory, per-sample and summary tables (CSV) and the figures (PNG) to DIR, and
@@ -57,6 +58,8 @@ def _parser():
     run.add_argument("--n-time", type=_positive, help="finite elements of the time grid")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
     run.add_argument("--seed", type=int)
+    run.add_argument("--strategy", choices=("time_search", "direct"),
+                     help="how the minimum time is found (SearchMission.solve)")
     run.add_argument("--out", default=None, help="directory for CSV tables and PNG figures")
     run.add_argument("--json", default=None, help="write one JSON object with the results")
     run.add_argument("--quiet", action="store_true", help="no per-iteration progress")
@@ -150,7 +153,8 @@ def main(argv=None) -> int:
                 f"{', '.join(scenario.CASES)}"
             )
         options = {k: v for k, v in (("vehicles", args.vehicles), ("n_time", args.n_time),
-                                     ("n_samples", args.n_samples), ("seed", args.seed)) if v is not None}
+                                     ("n_samples", args.n_samples), ("seed", args.seed),
+                                     ("strategy", args.strategy)) if v is not None}
         case = scenario.build(args.case, **options)
         outcome = case.run(progress=not args.quiet, log=None if args.quiet else print)
         rec = outcome_record(args.scenario, outcome, options)

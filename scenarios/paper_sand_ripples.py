@@ -2,7 +2,8 @@
 
 Copy this file to write your own scenario: a scenario module exposes ``CASES`` (case
 name -> one-line description) and ``build(case, **options) -> infmcm.mcm.Case``; the
-``infmcm`` command line passes ``vehicles``, ``n_time``, ``n_samples`` and ``seed``.
+``infmcm`` command line passes ``vehicles``, ``n_time``, ``n_samples``, ``seed`` and
+``strategy`` (see :meth:`infmcm.mcm.SearchMission.solve`).
 
     infmcm list scenarios/paper_sand_ripples.py
     infmcm run scenarios/paper_sand_ripples.py --case 1 --vehicles 1
@@ -59,8 +60,8 @@ def mission(vehicles=1, seafloor=None, label=""):
     return out
 
 
-def build(case, vehicles=1, n_time=None, n_samples=200, seed=0):
-    options = {"n_time": n_time, "n_samples": n_samples, "seed": seed}
+def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="time_search"):
+    options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy}
     ref = PAPER.get(vehicles, {}).get(case, {})
     case1 = Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor")],
                  solve_options=options, reference=PAPER.get(vehicles, {}).get("1", {}))

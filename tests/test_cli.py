@@ -46,7 +46,7 @@ def ipopt(monkeypatch):
     return solver
 
 
-TINY = dict(n_time=3, n_samples=5, seed=0)  # 3 Radau elements (7 points), 5 samples
+TINY = dict(n_time=3, n_samples=5, seed=0, strategy="direct")  # 3 Radau elements (7 points), 5 samples
 
 
 # ---------------------------------------------------------------------- list and errors
@@ -221,7 +221,7 @@ def test_run_prints_the_table_and_writes_json_and_files(case2_outcome, monkeypat
     argv = ["run", SCENARIO, "--case", "2", "--n-time", "3", "--n-samples", "5", "--quiet",
             "--out", str(out), "--json", str(js)]
     assert main(argv) == 0
-    assert built == {"name": "2", "options": {"n_time": 3, "n_samples": 5, "seed": 0}}
+    assert built == {"name": "2", "options": {"n_time": 3, "n_samples": 5, "seed": 0, "strategy": "time_search"}}
     text = capsys.readouterr().out
     assert "residual risk, validated" in text and "paper" in text and "55.75 %" in text
     rec = json.loads(js.read_text())
@@ -238,7 +238,8 @@ def test_run_prints_the_table_and_writes_json_and_files(case2_outcome, monkeypat
 def test_run_reports_a_failed_solve_with_exit_1(monkeypatch, capsys):
     solver = StandInIpopt(code=-1)  # Maximum_Iterations_Exceeded
     monkeypatch.setattr(infmcm.solve, "_check_cyipopt", lambda: solver)
-    assert main(["run", SCENARIO, "--case", "1", "--n-time", "3", "--n-samples", "5", "--quiet"]) == 1
+    assert main(["run", SCENARIO, "--case", "1", "--n-time", "3", "--n-samples", "5",
+                 "--strategy", "direct", "--quiet"]) == 1
     cap = capsys.readouterr()
     # the table still prints, with IPOPT's status
     assert "Maximum_Iterations_Exceeded" in cap.out and "mission time" in cap.out

@@ -47,13 +47,13 @@ class Case:
             base = self.track_of.run(progress=progress, log=log)
             mission = self.mission
             opts = self.solve_options
-            n_val = 20 * opts.get("n_samples", 200)
+            n_val = 20 * opts.get("n_samples", 512)
             ev = mission.evaluate(base.result.track, seafloor=self.evaluate_on, n_samples=n_val,
                                   n_time=5 * len(base.result.track.times_s),
                                   seed=opts.get("seed", 0) + 10_000_019)
             ins = mission.evaluate(base.result.track, seafloor=self.evaluate_on,
                                    n_samples=opts.get("n_samples", 200),
-                                   n_time=len(base.result.track.times_s), seed=opts.get("seed", 0),
+                                   n_time=len(base.result.track.times_s), seed=opts.get("seed", 0) + 1,
                                    simulate=False)
             result = MissionResult(mission, base.result.results, base.result.track, ins.risk,
                                    validation=ev, seconds={"evaluate": ev.seconds})
@@ -64,13 +64,19 @@ class Case:
             last = i == len(self.stages) - 1
             if log and len(self.stages) > 1:
                 log(f"case {self.name}: stage {i + 1}/{len(self.stages)} {getattr(mission, 'stage_label', '')}")
-            result = mission.solve(warm_start=result, progress=progress, validate=last, **self.solve_options)
-            iterations += result.results.iterations
+            result = mission.solve(warm_start=result, progress=progress, validate=last,
+                                   log=log, **self.solve_options)
+            iterations += getattr(result, "iterations_total", result.results.iterations)
             if not result.results.success and not last:
                 if log:
                     log(f"case {self.name}: stage {i + 1} ended {result.results.ipopt_status}; continuing from its point")
         compute = _time.perf_counter() - t0
-        status = "optimal" if result.results.success else result.results.ipopt_status
+        if result.results.success and getattr(result, "converged", True):
+            status = "optimal"
+        elif result.results.success:
+            status = "risk_not_reached"  # every solve converged, the time search did not
+        else:
+            status = result.results.ipopt_status
         return CaseOutcome(self, result, status, compute, compute, iterations=iterations)
 
 

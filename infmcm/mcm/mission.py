@@ -24,9 +24,10 @@ import numpy as np
 
 from .. import dsl
 from ..dsl import (Constraint, InfiniteModel, InfiniteParameter, InfiniteVar, Interval,
-                   Objective, RandomParameter, Uniform, Var, deriv, exp, expect, integral)
+                   Objective, Parameter, RandomParameter, Uniform, Var, deriv, exp, expect,
+                   integral)
 from ..errors import ModelError
-from ..sampling import MonteCarlo, SampleRule
+from ..sampling import MonteCarlo, SampleRule, Sobol
 from ..transcribe.options import Collocation, FiniteDifference
 from .seafloor import SeaFloor
 from .sensor import ForwardLookingSonar
@@ -183,13 +184,25 @@ class SearchMission:
             total = total + g
         return total
 
-    def build(self) -> InfiniteModel:
-        """The InfiniteModel of this mission (free final time, one state set per vehicle)."""
+    def build(self, mode="min_time", mission_time_s=None) -> InfiniteModel:
+        """The InfiniteModel of this mission, one state set per vehicle.
+
+        ``mode="min_time"``: min T_f subject to risk <= requested (T_f a variable).
+        ``mode="min_risk"``: min risk at the fixed mission time ``mission_time_s``
+        (T_f a Parameter: change ``m.tf.value`` and solve again).
+        The risk expression is ``m.risk_expr`` in both.
+        """
+        if mode not in ("min_time", "min_risk"):
+            raise ModelError(f"SearchMission.build mode {mode!r}: choose 'min_time' or 'min_risk'")
         m = InfiniteModel(self.name)
         m.tau = InfiniteParameter(Interval(0.0, 1.0))
         m.w = RandomParameter(self.area.distribution())
-        m.tf = Var(bounds=self.tf_bounds, start=self.initial_mission_time())
-        guess = self.initial_track(n=400)
+        tf0 = self.initial_mission_time() if mission_time_s is None else float(mission_time_s)
+        if mode == "min_time":
+            m.tf = Var(bounds=self.tf_bounds, start=tf0)
+        else:
+            m.tf = Parameter(tf0)
+        guess = self.initial_track(n=400, mission_time_s=tf0)
         states = []
         unit = self.length_unit_m
         for k, v in enumerate(self.vehicles, start=1):
@@ -229,10 +242,13 @@ class SearchMission:
         # The exposure (expected number of detections) is integral_0^T gamma dt =
         # integral_0^1 T gamma dtau; keeping T inside the integral gives the lifted
         # exposures their natural scale and keeps d exp(-E)/dE in [-1, 0].
-        m.risk = Constraint(
-            expect(exp(-integral(m.tf * gamma, m.tau, name="exposure")), m.w, name="risk") <= self.risk
-        )
-        m.obj = Objective(m.tf, sense="min")
+        risk = expect(exp(-integral(m.tf * gamma, m.tau, name="exposure")), m.w, name="risk")
+        m.risk_expr = risk
+        if mode == "min_time":
+            m.risk = Constraint(risk <= self.risk)
+            m.obj = Objective(m.tf, sense="min")
+        else:
+            m.obj = Objective(risk, sense="min")
         return m
 
     # ------------------------------------------------------------------ initial guess
@@ -279,33 +295,115 @@ class SearchMission:
         return Track(t, states, tf)
 
     # ------------------------------------------------------------------ solve
-    def solve(self, n_time=None, n_samples=200, seed=0, time=None, samples=None,
+    def solve(self, n_time=None, n_samples=512, seed=0, time=None, samples=None,
               options=None, warm_start=None, progress=True, validate=True,
-              validation_factor=(20, 5), time_limit=None, check=False):
-        """Optimise; returns a :class:`MissionResult` (``check=True`` raises on failure)."""
-        model = self.build()
+              validation_factor=(20, 5), time_limit=None, check=False,
+              strategy="time_search", risk_band=0.03, max_steps=8, log=None):
+        """Plan the mission; returns a :class:`MissionResult`.
+
+        ``strategy="time_search"`` (default): minimise the risk at a fixed mission time
+        T, and search T (a secant on log risk) until the minimised in-sample risk lies in
+        [(1 - risk_band) R, R] for the requested R; each solve warm-starts from the last
+        converged one. The smallest T whose minimised risk is <= R is the minimum time.
+        ``strategy="direct"``: one solve of min T s.t. risk <= R. On the paper's case 1
+        the direct form led IPOPT into infeasible iterates with T far below any
+        feasible time in every trial, from the spiral and from a converged fixed-time
+        plan; the fixed-time problems converged (compare with
+        ``benchmarks/mission_strategies.py``).
+
+        The time grid defaults to Radau collocation with ``n_time`` elements (2 points
+        each); the samples to a scrambled Sobol' rule of ``n_samples`` points.
+        """
+        if strategy not in ("time_search", "direct"):
+            raise ModelError(f"strategy {strategy!r}: choose 'time_search' or 'direct'")
         if time is None:
             time = Collocation(nfe=n_time or 40, ncp=2)
         if samples is None:
-            samples = MonteCarlo(n_samples, seed=seed)
+            samples = Sobol(n_samples, seed=seed)
         if not isinstance(samples, SampleRule):
             raise ModelError("samples must be a SampleRule")
-        opts = {"max_iter": 3000, "mu_strategy": "adaptive", "tol": 1e-6}
+        opts = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
         opts.update(options or {})
         t0 = _time.perf_counter()
         ws = warm_start.results if isinstance(warm_start, MissionResult) else warm_start
-        res = model.solve(time=time, samples=samples, options=opts, warm_start=ws,
-                          progress=progress, time_limit=time_limit, check=check)
+        kw = dict(time=time, samples=samples, options=opts, progress=progress,
+                  time_limit=time_limit, check=check)
+        history = []
+        if strategy == "direct":
+            model = self.build("min_time")
+            res = model.solve(warm_start=ws, **kw)
+            chosen = (model, res)
+            history.append((float(res.value(model.tf)), self._risk_of(res, model), res))
+            met = res.success
+        else:
+            tf = self.initial_mission_time()
+            if isinstance(warm_start, MissionResult):
+                tf = warm_start.mission_time_s
+            target = self.risk * (1.0 - risk_band / 2)
+            chosen, met, first = None, False, True
+            for step in range(max_steps):
+                tf = float(np.clip(tf, *self.tf_bounds))
+                # Each mission time starts from the spiral laid for that time (or, first,
+                # from the given warm start): warm starts from other times were measured
+                # to trap IPOPT in worse local minima (risk not decreasing with time).
+                model = self.build("min_risk", mission_time_s=tf)
+                res = model.solve(warm_start=ws if first else None, **kw)
+                first = False
+                R = self._risk_of(res, model)
+                history.append((tf, R, res))
+                if log:
+                    log(f"  time search step {step + 1}: T = {tf:.2f} s, minimised risk "
+                        f"{R:.4f} ({res.ipopt_status}, {res.iterations} iterations)")
+                if res.success and R <= self.risk and (chosen is None or tf < chosen[2]):
+                    chosen = (model, res, tf)
+                if res.success and (1.0 - risk_band) * self.risk <= R <= self.risk:
+                    chosen, met = (model, res, tf), True
+                    break
+                tf = self._next_time(history, target)
+            if chosen is None:
+                chosen = (model, history[-1][2], tf)
+            chosen = chosen[:2]
+        model, res = chosen
         seconds = {"solve_total": _time.perf_counter() - t0}
         track = self.track_from(res, model, time)
-        risk_in = float(res.value(model.risk.body)) if np.isfinite(res.objective) else float("nan")
-        out = MissionResult(self, res, track, risk_in, seconds=seconds)
+        out = MissionResult(self, res, track, self._risk_of(res, model), seconds=seconds)
         out.model = model
+        out.history = [(t, r, x.ipopt_status, x.iterations) for t, r, x in history]
+        out.iterations_total = sum(x.iterations for _, _, x in history)
+        out.converged = bool(met) and res.success
         if validate:
             n_val = validation_factor[0] * samples.n
             n_t = validation_factor[1] * len(track.times_s)
             out.validation = self.evaluate(track, n_samples=n_val, n_time=n_t, seed=seed + 10_000_019)
         return out
+
+    @staticmethod
+    def _risk_of(res, model):
+        try:
+            return float(res.value(model.risk_expr))
+        except Exception:  # no finite point to evaluate at
+            return float("nan")
+
+    def _next_time(self, history, target):
+        """Next mission time: regula falsi on log(risk) inside the bracket of the smallest
+        time meeting the risk and the largest missing it; before a bracket exists, the
+        exponential model risk = exp(-c T) through the last point."""
+        pts = [(t, r) for t, r, res in history if res.success and np.isfinite(r) and 0 < r < 1]
+        t_last = history[-1][0]
+        if not pts:
+            return 1.2 * t_last
+        above = [p for p in pts if p[1] > self.risk]
+        below = [p for p in pts if p[1] <= self.risk]
+        if above and below:
+            lo = max(above)  # largest time still missing the risk
+            hi = min(below)  # smallest time meeting it
+            if lo[0] < hi[0]:
+                f = (math.log(target) - math.log(lo[1])) / (math.log(hi[1]) - math.log(lo[1]))
+                f = float(np.clip(f, 0.1, 0.9))
+                return lo[0] + f * (hi[0] - lo[0])
+        t2, r2 = pts[-1]
+        new = t2 * math.log(target) / math.log(r2)
+        return float(np.clip(new, 0.75 * t2, 1.35 * t2))
 
     def track_from(self, res, model, time) -> Track:
         tf = float(res.value(model.tf))

@@ -56,7 +56,10 @@ class Collocation:
 
     scheme ``radau`` (Radau IIA: order 2 ncp - 1 at element ends, stiffly accurate;
     integrals by the Radau quadrature on the same points) or ``legendre`` (Gauss-Legendre
-    points; integrals by the Gauss quadrature on them).
+    points; integrals by the Gauss quadrature on them; order 2 ncp at element ends).
+    Under ``legendre`` an algebraic variable (a control) at an element end enters no
+    equation, so its value there is its start value: read controls at the collocation
+    points. Under both, the value of a control at the first point is likewise free.
     """
 
     nfe: int
