@@ -175,9 +175,16 @@ def main(argv=None) -> int:
             with open(args.json, "w") as fh:
                 json.dump(rec, fh, indent=1)
         if not outcome.success:
-            res = outcome.result.results if outcome.base is None else outcome.base.result.results
-            print(f"\ninfmcm: the solve failed: IPOPT status {res.ipopt_status} ({res.status.value}): {res.message}",
-                  file=sys.stderr)
+            base = outcome if outcome.base is None else outcome.base
+            res = base.result.results
+            if base.solver_status == "risk_not_reached":
+                hist = getattr(base.result, "history", [])
+                steps = "; ".join(f"T {t:.1f} s: risk {r:.4f}" for t, r, _, _ in hist)
+                print(f"\ninfmcm: the mission-time search did not reach the requested risk band "
+                      f"in {len(hist)} steps (every IPOPT solve converged): {steps}", file=sys.stderr)
+            else:
+                print(f"\ninfmcm: the solve failed: IPOPT status {res.ipopt_status} "
+                      f"({res.status.value}): {res.message}", file=sys.stderr)
             return 1
         return 0
     except InfmcmError as err:

@@ -298,13 +298,14 @@ class SearchMission:
     def solve(self, n_time=None, n_samples=512, seed=0, time=None, samples=None,
               options=None, warm_start=None, progress=True, validate=True,
               validation_factor=(20, 5), time_limit=None, check=False,
-              strategy="time_search", risk_band=0.03, max_steps=8, log=None):
+              strategy="time_search", risk_band=0.03, time_tol=0.005, max_steps=8, log=None):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``strategy="time_search"`` (default): minimise the risk at a fixed mission time
-        T, and search T (a secant on log risk) until the minimised in-sample risk lies in
-        [(1 - risk_band) R, R] for the requested R; each solve warm-starts from the last
-        converged one. The smallest T whose minimised risk is <= R is the minimum time.
+        T, and search T until the minimised in-sample risk lies in [(1 - risk_band) R, R]
+        for the requested R, or until the smallest T meeting R and the largest T missing
+        it are within ``time_tol`` (relative) of each other; the result is the plan of
+        the smallest T found that meets R. Each T starts from the spiral laid for it.
         ``strategy="direct"``: one solve of min T s.t. risk <= R. On the paper's case 1
         the direct form led IPOPT into infeasible iterates with T far below any
         feasible time in every trial, from the spiral and from a converged fixed-time
@@ -358,6 +359,10 @@ class SearchMission:
                     chosen = (model, res, tf)
                 if res.success and (1.0 - risk_band) * self.risk <= R <= self.risk:
                     chosen, met = (model, res, tf), True
+                    break
+                lo = [t for t, r, x in history if x.success and r > self.risk and chosen and t < chosen[2]]
+                if chosen is not None and lo and chosen[2] - max(lo) <= time_tol * chosen[2]:
+                    met = True  # the minimum time is bracketed to within time_tol
                     break
                 tf = self._next_time(history, target)
             if chosen is None:
