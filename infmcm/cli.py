@@ -124,6 +124,9 @@ def format_table(rec) -> str:
 
 
 def _write_outputs(outdir, outcome, rec):
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only: no display needed or wanted
     from . import plot
 
     os.makedirs(outdir, exist_ok=True)

@@ -1,15 +1,16 @@
-"""Figures (matplotlib, Agg): coverage maps with tracks, the ripple function, risk sweeps."""
+"""Figures (matplotlib): coverage maps with tracks, the ripple function, risk sweeps.
+
+The backend is the caller's choice (the command line uses Agg; a notebook its inline
+backend); functions given a ``path`` save the figure there and close it.
+"""
 
 from __future__ import annotations
 
 import math
 import os
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 
 def detection_map(mission, track, seafloor=None, n=120, n_time=None):

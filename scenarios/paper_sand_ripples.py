@@ -60,8 +60,10 @@ def mission(vehicles=1, seafloor=None, label=""):
     return out
 
 
-def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="time_search"):
-    options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy}
+def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="time_search",
+          max_steps=8):
+    options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
+               "max_steps": max_steps}
     ref = PAPER.get(vehicles, {}).get(case, {})
     case1 = Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor")],
                  solve_options=options, reference=PAPER.get(vehicles, {}).get("1", {}))

@@ -221,7 +221,8 @@ def test_run_prints_the_table_and_writes_json_and_files(case2_outcome, monkeypat
     argv = ["run", SCENARIO, "--case", "2", "--n-time", "3", "--n-samples", "5", "--quiet",
             "--out", str(out), "--json", str(js)]
     assert main(argv) == 0
-    assert built == {"name": "2", "options": {"n_time": 3, "n_samples": 5, "seed": 0, "strategy": "time_search"}}
+    assert built == {"name": "2", "options": {"n_time": 3, "n_samples": 5, "seed": 0, "strategy": "time_search",
+                                                 "max_steps": 8}}
     text = capsys.readouterr().out
     assert "residual risk, validated" in text and "paper" in text and "55.75 %" in text
     rec = json.loads(js.read_text())

@@ -105,13 +105,15 @@ class IntegralExpectationKernel:
         self._cache = None
 
     # ---------------------------------------------------------------- evaluation
-    def _leaf_g(self, zvals, theta, pts):
+    def _leaf_g(self, zvals, theta, pts, seeds=True):
         K = self.Kz + self.nth
         index_z = {id(v): k for k, v in enumerate(self.z)}
         index_t = {id(v): k for k, v in enumerate(self.thetas)}
         tau, w = self.integ.parameter, self.measure.parameter
 
         def unit(k):
+            if not seeds:
+                return None
             e = np.zeros((K, 1, 1))
             e[k] = 1.0
             return e
@@ -135,12 +137,14 @@ class IntegralExpectationKernel:
 
         return leaf
 
-    def _leaf_f(self, E, theta, pts):
+    def _leaf_f(self, E, theta, pts, seeds=True):
         KF = 1 + self.nth
         index_t = {id(v): k for k, v in enumerate(self.thetas)}
         w = self.measure.parameter
 
         def unit(k):
+            if not seeds:
+                return None
             e = np.zeros((KF, 1))
             e[k] = 1.0
             return e
@@ -159,6 +163,25 @@ class IntegralExpectationKernel:
             return None
 
         return leaf
+
+    def value(self, u):
+        """R alone at inputs u: plain arrays, no derivatives (IPOPT's line-search trials)."""
+        u = np.asarray(u, dtype=float)
+        if self._u is not None and np.array_equal(u, self._u):
+            return self._cache[0]
+        N, Kz = self.N, self.Kz
+        zvals = u[: N * Kz].reshape(N, Kz)
+        theta = u[N * Kz:]
+        R = 0.0
+        step = max(self.chunk, 4096)
+        for a in range(0, len(self.p), step):
+            pts = self.points[a:a + step]
+            pw = self.p[a:a + step]
+            gj = JetEvaluator(self._leaf_g(zvals, theta, pts, seeds=False)).evaluate(self.integ.body)
+            E = self.q @ np.broadcast_to(gj.v, (N, len(pw)))
+            fj = JetEvaluator(self._leaf_f(E, theta, pts, seeds=False)).evaluate(self.measure.body)
+            R += float(pw @ np.broadcast_to(fj.v, (len(pw),)))
+        return R
 
     def evaluate(self, u):
         """(R, gradient (n,), Hessian (n, n)) at inputs u = (z by time then variable, theta)."""
@@ -256,7 +279,7 @@ def grey_box_class():
             self._lam = np.asarray(output_con_multiplier_values, dtype=float).copy()
 
         def evaluate_outputs(self):
-            return np.array([self.kernel.evaluate(self._u)[0]])
+            return np.array([self.kernel.value(self._u)])
 
         def evaluate_jacobian_outputs(self):
             g = self.kernel.evaluate(self._u)[1]

@@ -97,3 +97,10 @@ def test_measures_of_other_shapes_are_not_kernels():
     e = im.expect(im.integral(m.y**2, m.t), m.w)
     assert kernels.match(e) is None
     assert kernels.match(im.integral(m.y, m.t)) is None
+
+
+def test_value_only_path_equals_the_full_evaluation():
+    _, _, kern, u0 = _kernel(tracking_model("kernel"))
+    u = u0 + 0.1
+    v = kern.value(u)  # not cached yet: the derivative-free path
+    assert v == pytest.approx(kern.evaluate(u)[0], rel=1e-13)
