@@ -22,14 +22,54 @@ from ..errors import TranscriptionError
 
 
 class Jet:
-    __slots__ = ("v", "g", "h")
+    """Value ``v``; gradient ``g`` (len(idx), ...) and Hessian ``h`` (len(idx), len(idx),
+    ...) over the seed variables ``idx`` (sorted indices) the value depends on. Keeping
+    only the active variables makes a sum over vehicles cost V small jets, not one big."""
 
-    def __init__(self, v, g=None, h=None):
-        self.v, self.g, self.h = v, g, h
+    __slots__ = ("v", "idx", "g", "h")
+
+    def __init__(self, v, g=None, h=None, idx=()):
+        self.v, self.g, self.h, self.idx = v, g, h, tuple(idx)
+
+    def dense(self, K):
+        """(g, h) over all K seed variables."""
+        shape = np.shape(self.v)
+        g = np.zeros((K,) + shape)
+        h = np.zeros((K, K) + shape)
+        if self.idx:
+            ix = np.asarray(self.idx)
+            g[ix] = self.g
+            if self.h is not None:
+                h[np.ix_(ix, ix)] = self.h
+        return g, h
 
 
 def _outer(a, b):
     return a[:, None] * b[None, :]
+
+
+def _union(a, b):
+    if a == b:
+        return a
+    return tuple(sorted(set(a) | set(b)))
+
+
+def _embed_g(g, idx, into):
+    if g is None or idx == into:
+        return g
+    pos = [into.index(i) for i in idx]
+    out = np.zeros((len(into),) + g.shape[1:])
+    out[pos] = g
+    return out
+
+
+def _embed_h(h, idx, into):
+    if h is None or idx == into:
+        return h
+    pos = [into.index(i) for i in idx]
+    out = np.zeros((len(into), len(into)) + h.shape[2:])
+    out[np.ix_(pos, pos)] = h
+    return out
 
 
 def _add(x, y):
@@ -49,24 +89,28 @@ def unary(u: Jet, f, d1, d2) -> Jet:
     h = _scale(d1, u.h)
     if u.g is not None:
         h = _add(h, d2 * _outer(u.g, u.g))
-    return Jet(f, g, h)
+    return Jet(f, g, h, u.idx)
 
 
 def add(a: Jet, b: Jet) -> Jet:
-    return Jet(a.v + b.v, _add(a.g, b.g), _add(a.h, b.h))
+    U = _union(a.idx, b.idx)
+    return Jet(a.v + b.v, _add(_embed_g(a.g, a.idx, U), _embed_g(b.g, b.idx, U)),
+               _add(_embed_h(a.h, a.idx, U), _embed_h(b.h, b.idx, U)), U)
 
 
 def neg(a: Jet) -> Jet:
-    return Jet(-a.v, _scale(-1.0, a.g), _scale(-1.0, a.h))
+    return Jet(-a.v, _scale(-1.0, a.g), _scale(-1.0, a.h), a.idx)
 
 
 def mul(a: Jet, b: Jet) -> Jet:
-    g = _add(_scale(a.v, b.g), _scale(b.v, a.g))
-    h = _add(_scale(a.v, b.h), _scale(b.v, a.h))
-    if a.g is not None and b.g is not None:
-        cross = _outer(a.g, b.g)
+    U = _union(a.idx, b.idx)
+    ag, bg = _embed_g(a.g, a.idx, U), _embed_g(b.g, b.idx, U)
+    g = _add(_scale(a.v, bg), _scale(b.v, ag))
+    h = _add(_scale(a.v, _embed_h(b.h, b.idx, U)), _scale(b.v, _embed_h(a.h, a.idx, U)))
+    if ag is not None and bg is not None:
+        cross = _outer(ag, bg)
         h = _add(h, cross + np.swapaxes(cross, 0, 1))
-    return Jet(a.v * b.v, g, h)
+    return Jet(a.v * b.v, g, h, U)
 
 
 def reciprocal(b: Jet) -> Jet:
@@ -81,21 +125,24 @@ _LN10 = math.log(10.0)
 def call(name, args) -> Jet:
     if name == "atan2":
         y, x = args
+        U = _union(y.idx, x.idx)
+        yg, xg = _embed_g(y.g, y.idx, U), _embed_g(x.g, x.idx, U)
+        yh, xh = _embed_h(y.h, y.idx, U), _embed_h(x.h, x.idx, U)
         r2 = x.v * x.v + y.v * y.v
         v = np.arctan2(y.v, x.v)
         dy, dx = x.v / r2, -y.v / r2
         r4 = r2 * r2
         dyy, dxx, dxy = -2.0 * x.v * y.v / r4, 2.0 * x.v * y.v / r4, (y.v * y.v - x.v * x.v) / r4
-        g = _add(_scale(dy, y.g), _scale(dx, x.g))
-        h = _add(_scale(dy, y.h), _scale(dx, x.h))
-        if y.g is not None:
-            h = _add(h, dyy * _outer(y.g, y.g))
-        if x.g is not None:
-            h = _add(h, dxx * _outer(x.g, x.g))
-        if x.g is not None and y.g is not None:
-            c = _outer(x.g, y.g)
+        g = _add(_scale(dy, yg), _scale(dx, xg))
+        h = _add(_scale(dy, yh), _scale(dx, xh))
+        if yg is not None:
+            h = _add(h, dyy * _outer(yg, yg))
+        if xg is not None:
+            h = _add(h, dxx * _outer(xg, xg))
+        if xg is not None and yg is not None:
+            c = _outer(xg, yg)
             h = _add(h, dxy * (c + np.swapaxes(c, 0, 1)))
-        return Jet(v, g, h)
+        return Jet(v, g, h, U)
     (u,) = args
     x = u.v
     if name == "exp":

@@ -111,20 +111,20 @@ class IntegralExpectationKernel:
         index_t = {id(v): k for k, v in enumerate(self.thetas)}
         tau, w = self.integ.parameter, self.measure.parameter
 
-        def unit(k):
+        def seeded(v, k):
             if not seeds:
-                return None
-            e = np.zeros((K, 1, 1))
-            e[k] = 1.0
-            return e
+                return Jet(v)
+            # the gradient always has the grid's two axes, so broadcasting keeps the
+            # variable axis first
+            return Jet(v, np.ones((1, 1, 1)), None, (k,))
 
         def leaf(n):
             if isinstance(n, InfiniteVar):
                 k = index_z[id(n)]
-                return Jet(zvals[:, k][:, None], unit(k))
+                return seeded(zvals[:, k][:, None], k)
             if isinstance(n, Var):
                 k = self.Kz + index_t[id(n)]
-                return Jet(np.asarray(theta[index_t[id(n)]]), unit(k))
+                return seeded(np.asarray(theta[index_t[id(n)]]), k)
             if isinstance(n, Parameter):
                 return Jet(np.asarray(n.value))
             if n is tau:
@@ -142,18 +142,16 @@ class IntegralExpectationKernel:
         index_t = {id(v): k for k, v in enumerate(self.thetas)}
         w = self.measure.parameter
 
-        def unit(k):
+        def seeded(v, k):
             if not seeds:
-                return None
-            e = np.zeros((KF, 1))
-            e[k] = 1.0
-            return e
+                return Jet(v)
+            return Jet(v, np.ones((1, 1)), None, (k,))  # variable axis, sample axis
 
         def leaf(n):
             if n is self.integ:
-                return Jet(E, unit(0))
+                return seeded(E, 0)
             if isinstance(n, Var):
-                return Jet(np.asarray(theta[index_t[id(n)]]), unit(1 + index_t[id(n)]))
+                return seeded(np.asarray(theta[index_t[id(n)]]), 1 + index_t[id(n)])
             if isinstance(n, Parameter):
                 return Jet(np.asarray(n.value))
             if isinstance(n, RandomComponent):
@@ -204,14 +202,18 @@ class IntegralExpectationKernel:
             M = len(pw)
             gj = JetEvaluator(self._leaf_g(zvals, theta, pts)).evaluate(self.integ.body)
             gv = np.broadcast_to(gj.v, (N, M))
-            gg = np.zeros((K, N, M)) if gj.g is None else np.broadcast_to(gj.g, (K, N, M))
-            gh = None if gj.h is None else np.broadcast_to(gj.h, (K, K, N, M))
+            gj.v = gv
+            gd, hd = gj.dense(K)
+            gg = np.broadcast_to(gd, (K, N, M))
+            gh = None if gj.h is None else np.broadcast_to(hd, (K, K, N, M))
             E = self.q @ gv  # (M,)
             fj = JetEvaluator(self._leaf_f(E, theta, pts)).evaluate(self.measure.body)
             KF = 1 + nth
             fv = np.broadcast_to(fj.v, (M,))
-            fg = np.zeros((KF, M)) if fj.g is None else np.broadcast_to(fj.g, (KF, M))
-            fh = np.zeros((KF, KF, M)) if fj.h is None else np.broadcast_to(fj.h, (KF, KF, M))
+            fj.v = fv
+            fgd, fhd = fj.dense(KF)
+            fg = np.broadcast_to(fgd, (KF, M))
+            fh = np.broadcast_to(fhd, (KF, KF, M))
             R += float(pw @ fv)
             # G: dE_j/du, (M, n)
             G = np.empty((M, n))
