@@ -34,10 +34,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .dsl.expressions import Expr, walk
-from .dsl.measures import Measure
-from .dsl.parameters import InfiniteParameter, Parameter, RandomParameter
-from .dsl.variables import Deriv, InfiniteVar, Var
+from .dsl.expressions import Expr
+from .dsl.parameters import InfiniteParameter, Parameter
+from .dsl.variables import InfiniteVar, Var
 from .errors import ModelError
 from .status import SolveStatus
 from .transcribe.numpy_eval import Grid, NumpyEvaluator, deriv_key
@@ -326,4 +325,4 @@ def _plain(v):
     return v
 
 
-__all__ = ["Results", "walk", "Measure", "RandomParameter", "Deriv"]
+__all__ = ["Results"]

@@ -7,7 +7,6 @@ track, validation by simulation, the record, the table, the files) is the real c
 """
 
 import json
-import math
 import os
 from pathlib import Path
 from types import SimpleNamespace

@@ -2,7 +2,6 @@
 and files that read back to the same numbers."""
 
 import json
-import math
 import os
 
 import numpy as np

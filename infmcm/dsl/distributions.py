@@ -11,7 +11,6 @@ To add a distribution, subclass :class:`Distribution` and implement :attr:`dim`,
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 
 import numpy as np

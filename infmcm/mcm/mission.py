@@ -18,17 +18,16 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import dsl
 from ..dsl import (Constraint, InfiniteModel, InfiniteParameter, InfiniteVar, Interval,
                    Objective, Parameter, RandomParameter, Uniform, Var, deriv, exp, expect,
                    integral)
 from ..errors import ModelError
 from ..sampling import MonteCarlo, SampleRule, Sobol
-from ..transcribe.options import Collocation, FiniteDifference
+from ..transcribe.options import Collocation
 from .seafloor import SeaFloor
 from .sensor import ForwardLookingSonar
 from .vehicle import NomotoVehicle
@@ -470,4 +469,4 @@ class SearchMission:
         return out
 
 
-__all__ = ["BoxArea", "Evaluation", "MissionResult", "SearchMission", "Track", "dsl", "replace"]
+__all__ = ["BoxArea", "Evaluation", "MissionResult", "SearchMission", "Track"]

@@ -106,7 +106,6 @@ class IntegralExpectationKernel:
 
     # ---------------------------------------------------------------- evaluation
     def _leaf_g(self, zvals, theta, pts, seeds=True):
-        K = self.Kz + self.nth
         index_z = {id(v): k for k, v in enumerate(self.z)}
         index_t = {id(v): k for k, v in enumerate(self.thetas)}
         tau, w = self.integ.parameter, self.measure.parameter
@@ -138,7 +137,6 @@ class IntegralExpectationKernel:
         return leaf
 
     def _leaf_f(self, E, theta, pts, seeds=True):
-        KF = 1 + self.nth
         index_t = {id(v): k for k, v in enumerate(self.thetas)}
         w = self.measure.parameter
 

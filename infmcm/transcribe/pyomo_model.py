@@ -28,12 +28,12 @@ import pyomo.environ as pyo
 from pyomo.dae import ContinuousSet, DerivativeVar
 
 from ..dsl.expressions import Add, Call, Const, Div, Expr, Mul, Neg, Pow
-from ..dsl.measures import Expectation, Integral, Measure, MeasureForm
+from ..dsl.measures import Integral, Measure, MeasureForm
 from ..dsl.model import InfiniteModel
 from ..dsl.parameters import InfiniteParameter, Parameter, RandomComponent, RandomParameter
 from ..dsl.variables import Deriv, InfiniteVar, PointEval, Var
 from ..errors import ModelError, TranscriptionError
-from ..sampling import SampleRule, Samples
+from ..sampling import SampleRule
 from . import kernels, quadrature
 from .measures import FormPlanner
 from .options import Collocation, FiniteDifference

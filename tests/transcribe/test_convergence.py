@@ -10,7 +10,6 @@ stay far above rounding (> 1e-12).
 
 import math
 
-import numpy as np
 import pyomo.environ as pyo
 import pytest
 
