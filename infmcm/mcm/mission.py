@@ -168,18 +168,7 @@ class SearchMission:
         for v, (x, y, psi, ripple_terms) in zip(self.vehicles, states):
             g = self.sensor.rate(x, y, psi, wx, wy)
             if floor.zones:
-                if ripple_terms is None:
-                    ripple_terms = [z.ripple(psi, self.heading_bounds(v)) for z in floor.zones]
-                inside = [z.indicator(wx, wy) for z in floor.zones]
-                if floor.free is not None:
-                    dom = floor.free.indicator(wx, wy)
-                else:
-                    dom = 1.0
-                    for u in inside:
-                        dom = dom - u
-                for rip, u in zip(ripple_terms, inside):
-                    dom = dom + rip * u
-                g = g * dom
+                g = g * floor.dom(wx, wy, psi, self.heading_bounds(v), ripples=ripple_terms)
             total = total + g
         return total
 

@@ -497,14 +497,22 @@ class SeaFloor:
     def has_ripples(self) -> bool:
         return bool(self.zones)
 
-    def dom(self, wx, wy, psi, heading_bounds=None):
-        """Dom at mine position (wx, wy) [length units] for vehicle heading psi [rad]."""
+    def dom(self, wx, wy, psi, heading_bounds=None, ripples=None):
+        """Dom at mine position (wx, wy) [length units] for vehicle heading psi [rad].
+
+        ``ripples`` optionally gives each zone's Ripple(psi) already computed (a model
+        may hold it in a variable per time point, since it does not depend on w)."""
         wx, wy, psi = _arg(wx), _arg(wy), _arg(psi)
+        if ripples is not None and len(ripples) != len(self.zones):
+            raise ModelError(
+                f"SeaFloor.dom: {len(ripples)} ripple values given for {len(self.zones)} zones"
+            )
         rippled = 0.0
         covered = 0.0
-        for z in self.zones:
+        for k, z in enumerate(self.zones):
             u = z.indicator(wx, wy)
-            rippled = rippled + z.ripple(psi, heading_bounds) * u
+            rip = z.ripple(psi, heading_bounds) if ripples is None else ripples[k]
+            rippled = rippled + rip * u
             covered = covered + u
         free = self.free.indicator(wx, wy) if self.free is not None else 1.0 - covered
         return _broadcast(rippled + free, wx, wy, psi)

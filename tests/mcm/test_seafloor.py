@@ -270,3 +270,14 @@ def test_dom_expression_matches_arrays(form):
     np.testing.assert_allclose(from_expr, from_arrays, rtol=1e-13, atol=1e-15)
     # and flat: the expression is the number 1
     assert SeaFloor.flat().dom(m.w[0], m.w[1], m.psi) == 1.0
+
+
+def test_dom_with_precomputed_ripples_equals_dom():
+    floor = paper_seafloor()
+    x, y = np.array([6.0, 20.0, 12.0]), np.array([20.0, 6.0, 12.5])
+    psi = np.array([0.7, 2.0, 3.9])
+    bounds = (-2 * math.pi, 2 * math.pi)
+    rip = [floor.zones[0].ripple(psi, bounds)]
+    np.testing.assert_allclose(floor.dom(x, y, psi, bounds, ripples=rip), floor.dom(x, y, psi, bounds), rtol=1e-15)
+    with pytest.raises(ModelError, match="ripple values"):
+        floor.dom(x, y, psi, bounds, ripples=[])
