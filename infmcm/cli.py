@@ -3,25 +3,28 @@
     infmcm list SCENARIO.py
     infmcm run SCENARIO.py --case NAME [--vehicles N] [--n-time N] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
-               [--meet tighten|relax|none] [--out DIR] [--json FILE]
-               [--quiet]
+               [--meet tighten|relax|none] [--rule sobol|halton|lattice|mc]
+               [--out DIR] [--json FILE] [--quiet]
 
 ``run`` solves (or evaluates) one case, prints a results table like the paper's, writes
 the trajectory, per-sample and summary tables (CSV) and the figures (PNG) to DIR, and
-optionally one JSON object. The exit status is 1 when the solve fails (IPOPT's status is
-in the message), 2 for bad input.
+optionally one JSON object. Only the options given are passed to the scenario's
+``build(case, **options)``; one that its build does not take is an input error. The exit
+status is 1 when the solve fails (IPOPT's status is in the message), 2 for bad input.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import inspect
 import json
 import math
 import os
 import sys
 
 from .errors import InfmcmError
+from .sampling import RULES, Sobol
 
 #: infmcm.mcm.mission.STRATEGIES, spelled out so that `infmcm --help` imports no solver
 STRATEGIES = ("shorten", "time_search", "direct")
@@ -66,6 +69,10 @@ def _parser():
                      help="how the minimum time is found (SearchMission.solve)")
     run.add_argument("--meet", choices=("tighten", "relax", "none"),
                      help="how the plan is made to meet the risk on fresh samples (SearchMission.solve)")
+    run.add_argument("--rule", choices=tuple(RULES),
+                     help="sample rule of the optimisation (infmcm.sampling.RULES; default: the "
+                          "scenario's, scrambled Sobol' for the bundled ones); lattice needs "
+                          "--n-samples a power of two")
     run.add_argument("--out", default=None, help="directory for CSV tables and PNG figures")
     run.add_argument("--json", default=None, help="write one JSON object with the results")
     run.add_argument("--quiet", action="store_true", help="no per-iteration progress")
@@ -77,7 +84,7 @@ def outcome_record(scenario_path, outcome, options) -> dict:
     res = r.results
     val = r.validation
     mission = outcome.case.mission
-    return {
+    rec = {
         "scenario": os.path.splitext(os.path.basename(scenario_path))[0],
         "case": outcome.case.name,
         "vehicles": len(mission.vehicles),
@@ -88,7 +95,9 @@ def outcome_record(scenario_path, outcome, options) -> dict:
         "risk_validated_ci95": [_num(val.ci95[0]), _num(val.ci95[1])] if val else None,
         "risk_met": bool(val.ci95[1] <= mission.risk) if val else None,
         "meet_rounds": [dict(zip(("asked_risk", "mission_time_s", "risk_in_sample", "validated_upper"),
-                                 map(_num, rd[:4]))) for rd in getattr(r, "rounds", [])],
+                                 map(_num, rd[:4])), iterations=int(rd[4]), n_samples=int(rd[5]),
+                             n_time=int(rd[6]))
+                        for rd in getattr(r, "rounds", [])],
         "validation_n_samples": val.n_samples if val else None,
         "validation_n_time": val.n_time if val else None,
         "mission_time_s": _num(r.mission_time_s),
@@ -98,9 +107,44 @@ def outcome_record(scenario_path, outcome, options) -> dict:
         "iterations": outcome.iterations if not outcome.case.evaluation_only else outcome.base.iterations,
         "n_time": len(r.track.times_s),
         "n_samples": int(res.grid.size(res.model.random_parameters[0])),
+        "sample_rule": sample_rule(outcome.case),
         "options": options,
         "reference": outcome.case.reference,
     }
+    if outcome.base is not None:
+        # an evaluation-only case: the record of the case whose track it evaluates
+        rec["track_case"] = outcome_record(scenario_path, outcome.base, options)
+    return rec
+
+
+def sample_rule(case) -> str:
+    """describe() of the rule the case optimises on: its solve_options' ``samples``, else
+    the scrambled Sobol' rule SearchMission.solve builds from ``n_samples`` and ``seed``."""
+    opts = case.solve_options
+    rule = opts.get("samples")
+    if rule is None:
+        rule = Sobol(opts.get("n_samples", 512), seed=opts.get("seed", 0))
+    return rule.describe()
+
+
+def build_case(scenario, path, case, options):
+    """``scenario.build(case, **options)``, refusing options its build does not take
+    (named by their command-line flags) rather than failing inside it."""
+    try:
+        params = inspect.signature(scenario.build).parameters.values()
+    except (TypeError, ValueError):  # no signature to read: let build() decide
+        params = None
+    if params is not None and not any(p.kind is p.VAR_KEYWORD for p in params):
+        takes = [p.name for p in list(params)[1:]
+                 if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+        unknown = [k for k in options if k not in takes]
+        if unknown:
+            flags = ", ".join("--" + k.replace("_", "-") for k in unknown)
+            raise InfmcmError(
+                f"scenario '{path}' does not take {flags}: its build() has no "
+                f"{', '.join(unknown)} option (it takes {', '.join(takes) or 'no options'})"
+            )
+    return scenario.build(case, **options)
 
 
 def _num(v):
@@ -126,6 +170,8 @@ def format_table(rec) -> str:
         ("IPOPT iterations", rec["iterations"]),
         ("grid", f"{rec['n_time']} time points x {rec['n_samples']} samples"),
     ]
+    if rec.get("sample_rule"):
+        rows.append(("sample rule", rec["sample_rule"]))
     if ref:
         rows.append(("paper", ", ".join(f"{k} {v}" for k, v in ref.items())))
     width = max(len(k) for k, _ in rows)
@@ -166,11 +212,12 @@ def main(argv=None) -> int:
             )
         options = {k: v for k, v in (("vehicles", args.vehicles), ("n_time", args.n_time),
                                      ("n_samples", args.n_samples), ("seed", args.seed),
-                                     ("strategy", args.strategy), ("meet", args.meet))
+                                     ("strategy", args.strategy), ("meet", args.meet),
+                                     ("rule", args.rule))
                    if v is not None}
         if options.get("meet") == "none":
             options["meet"] = None
-        case = scenario.build(args.case, **options)
+        case = build_case(scenario, args.scenario, args.case, options)
         outcome = case.run(progress=not args.quiet, log=None if args.quiet else print)
         rec = outcome_record(args.scenario, outcome, options)
         print()

@@ -15,6 +15,9 @@ on every machine. The rules:
   Close to n^-1 for smooth integrands, much faster for smooth periodic ones.
 - :class:`FixedSamples`: user-given points and weights (not randomised).
 
+:data:`RULES` names the four randomised rules ('sobol', 'halton', 'lattice', 'mc') and
+:func:`rule_named` builds one by name (the scenarios' ``rule`` option, ``--rule``).
+
 Randomised rules give independent replicates with :meth:`SampleRule.replicate`, whose
 spread estimates the rule's error; :func:`replicated_estimate` does this for a function
 ``f`` and returns the mean, its standard error and a Student-t 95 % interval. For the
@@ -328,6 +331,22 @@ class Lattice(SampleRule):
     def describe(self):
         vec = "" if self.vector == DEFAULT_LATTICE_VECTOR else f", vector={self.vector!r}"
         return f"Lattice(n={self.n}, seed={self.seed}{vec})"
+
+
+#: The randomised rules by name: the ``rule`` option of the scenarios and ``infmcm run
+#: --rule``. :func:`rule_named` builds one.
+RULES = {"sobol": Sobol, "halton": Halton, "lattice": Lattice, "mc": MonteCarlo}
+
+
+def rule_named(name: str, n: int, seed: int = 0) -> SampleRule:
+    """The rule called ``name`` (a key of :data:`RULES`) with ``n`` points and ``seed``,
+    e.g. ``rule_named("lattice", 512, seed=3) == Lattice(512, seed=3)``."""
+    cls = RULES.get(name) if isinstance(name, str) else None
+    if cls is None:
+        raise ModelError(
+            f"sample rule {name!r}: choose one of {', '.join(map(repr, RULES))}"
+        )
+    return cls(n, seed=seed)
 
 
 @dataclass(frozen=True)

@@ -71,6 +71,32 @@ class _Progress:
         return True
 
 
+def _csr_hessian_summation():
+    """Make PyNumero's sum of the Hessian blocks (the Pyomo part and each grey box, once
+    per IPOPT iteration) multiply by its summation maps in CSR form, converted once.
+
+    ``CondensedSparseSummation`` keeps its maps as COO matrices, whose ``dot`` converts
+    to CSR on every call. On the paper's case 1 (40 elements x 512 samples, 150
+    iterations under cProfile, a loaded machine) the summation took 16 ms an iteration
+    with the COO maps and 12 ms with these. The product is the same CSR product either
+    way; only the repeated conversion goes (tests/test_solve.py checks equality)."""
+    from pyomo.contrib.pynumero.interfaces import utils
+
+    cls = utils.CondensedSparseSummation
+    if getattr(cls, "_infmcm_csr", False):
+        return
+    plain = cls.sum
+
+    def summed(self, list_of_matrices):
+        if not getattr(self, "_infmcm_maps_csr", False):
+            self._maps = [m.tocsr() for m in self._maps]
+            self._infmcm_maps_csr = True
+        return plain(self, list_of_matrices)
+
+    cls.sum = summed
+    cls._infmcm_csr = True
+
+
 def _check_cyipopt():
     import pyomo.environ as pyo
 
@@ -86,6 +112,7 @@ def _check_cyipopt():
             "PyNumero's ASL library is missing, so Pyomo cannot hand the model to cyipopt; "
             "run 'make setup' (or 'python -m infmcm.toolchain') to build it"
         )
+    _csr_hessian_summation()
     return solver
 
 

@@ -3,7 +3,8 @@
 Copy this file to write your own scenario: a scenario module exposes ``CASES`` (case
 name -> one-line description) and ``build(case, **options) -> infmcm.mcm.Case``; the
 ``infmcm`` command line passes ``vehicles``, ``n_time``, ``n_samples``, ``seed``,
-``strategy`` and ``meet`` (see :meth:`infmcm.mcm.SearchMission.solve`).
+``strategy``, ``meet`` (see :meth:`infmcm.mcm.SearchMission.solve`) and ``rule`` (the
+sample rule, a name in :data:`infmcm.sampling.RULES`), each only when it is given.
 
     infmcm list scenarios/paper_sand_ripples.py
     infmcm run scenarios/paper_sand_ripples.py --case 1 --vehicles 1
@@ -17,7 +18,8 @@ upper-left triangle (y > x).
 import math
 
 from infmcm.mcm import (BoxArea, Case, ForwardLookingSonar, NomotoVehicle, SearchMission,
-                        SeaFloor, paper_seafloor)
+                        SeaFloor, continuation_case, paper_seafloor)
+from infmcm.sampling import rule_named
 
 CASES = {
     "1": "no ripples: optimise the track (paper: 10.00 %, 2088.00 s one vehicle; 1303.88 s two)",
@@ -35,7 +37,11 @@ PAPER = {
 }
 
 #: Ripple windows (rad) of the continuation used for case 3: wide first, the paper's 0.1 last.
-CONTINUATION = (0.8, 0.4, 0.2, 0.1)
+CONTINUATION = (0.8, 0.4, 0.2, 0.14, 0.1)
+#: Case 3's continuation runs at this multiple of the flat-floor estimate of the mission
+#: time (SearchMission.initial_mission_time): long enough that the narrow window's risk
+#: is met with room to spare, so that the last stage's 'shorten' cuts it down.
+CONTINUATION_TIME_FACTOR = 1.5
 
 
 #: Turn-rate bound (deg/s). The paper gives none; without one the optimiser spins a
@@ -61,9 +67,12 @@ def mission(vehicles=1, seafloor=None, label=""):
 
 
 def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorten",
-          max_steps=8, meet="tighten"):
+          max_steps=8, meet="tighten", rule="sobol"):
+    # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
+    # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
-               "max_steps": max_steps, "meet": meet}
+               "max_steps": max_steps, "meet": meet,
+               "samples": rule_named(rule, n_samples, seed=seed)}
     ref = PAPER.get(vehicles, {}).get(case, {})
     case1 = Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor")],
                  solve_options=options, reference=PAPER.get(vehicles, {}).get("1", {}))
@@ -73,13 +82,9 @@ def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorte
         return Case("2", CASES["2"], track_of=case1, evaluate_on=paper_seafloor(),
                     solve_options=options, reference=ref)
     if case == "3":
-        stages = [mission(vehicles, label="flat floor")] + [
-            mission(vehicles, paper_seafloor(window_rad=w), label=f"ripple window {w} rad")
-            for w in CONTINUATION
-        ]
-        # the windows between the first and the last are stepping stones: one solve at
-        # the time reached so far, warm-started; the last stage searches the time
-        between = [{}] + [{"max_steps": 1}] * (len(CONTINUATION) - 1) + [{}]
-        return Case("3", CASES["3"], stages=stages, solve_options=options, reference=ref,
-                    stage_options=between)
+        # the widest window from the spiral at a long mission time, one warm-started
+        # solve per narrower window at that time, the paper's 0.1 rad searching the time
+        stages = [mission(vehicles, paper_seafloor(window_rad=w), label=f"ripple window {w} rad")
+                  for w in CONTINUATION]
+        return continuation_case("3", CASES["3"], stages, options, CONTINUATION_TIME_FACTOR, ref)
     raise KeyError(case)

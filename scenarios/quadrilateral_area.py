@@ -18,8 +18,9 @@ flat (Dom = 1: no explicit free zone).
 
 import math
 
-from infmcm.mcm import (Case, ForwardLookingSonar, NomotoVehicle, PolygonArea, RippleZone,
+from infmcm.mcm import (Case, ForwardLookingSonar, continuation_case, NomotoVehicle, PolygonArea, RippleZone,
                         SearchMission, SeaFloor, SoftPolygon)
+from infmcm.sampling import rule_named
 
 CASES = {
     "1": "flat floor: optimise the tracks of three vehicles",
@@ -36,7 +37,9 @@ ZONES = (
 RISK = 0.10
 N_VEHICLES = 3
 #: Ripple windows (rad) of the continuation for case 2: wide first, the paper's 0.1 last.
-CONTINUATION = (0.8, 0.4, 0.2, 0.1)
+CONTINUATION = (0.8, 0.4, 0.2, 0.14, 0.1)
+#: The continuation runs at this multiple of the flat-floor estimate of the mission time (as the paper's case 3)
+CONTINUATION_TIME_FACTOR = 1.5
 #: Turn-rate bound (deg/s), as in scenarios/paper_sand_ripples.py (48 m turning radius).
 TURN_RATE_MAX_DEG_S = 3.0
 
@@ -63,17 +66,17 @@ def mission(vehicles=N_VEHICLES, floor=None, label=""):
 
 
 def build(case, vehicles=N_VEHICLES, n_time=None, n_samples=512, seed=0, strategy="shorten",
-          max_steps=8, meet="tighten"):
+          max_steps=8, meet="tighten", rule="sobol"):
+    # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
+    # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
-               "max_steps": max_steps, "meet": meet}
+               "max_steps": max_steps, "meet": meet,
+               "samples": rule_named(rule, n_samples, seed=seed)}
     if case == "1":
         return Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor")],
                     solve_options=options)
     if case == "2":
-        stages = [mission(vehicles, label="flat floor")] + [
-            mission(vehicles, seafloor(w), label=f"ripple window {w} rad") for w in CONTINUATION
-        ]
-        # the windows between the first and the last are stepping stones (one solve each)
-        between = [{}] + [{"max_steps": 1}] * (len(CONTINUATION) - 1) + [{}]
-        return Case("2", CASES["2"], stages=stages, solve_options=options, stage_options=between)
+        # as the paper's case 3: continuation over the ripple window at a long mission time
+        stages = [mission(vehicles, seafloor(w), label=f"ripple window {w} rad") for w in CONTINUATION]
+        return continuation_case("2", CASES["2"], stages, options, CONTINUATION_TIME_FACTOR)
     raise KeyError(case)

@@ -14,11 +14,14 @@ from types import SimpleNamespace
 import pytest
 
 import infmcm.solve
-from infmcm.cli import format_table, load_scenario, main, outcome_record
-from infmcm.errors import InfmcmError
+import infmcm.cli
+from infmcm.cli import _parser, format_table, load_scenario, main, outcome_record
+from infmcm.errors import InfmcmError, ModelError
+from infmcm.sampling import RULES, Lattice, Sobol
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = str(ROOT / "scenarios" / "paper_sand_ripples.py")
+QUADRILATERAL = str(ROOT / "scenarios" / "quadrilateral_area.py")
 
 RECORD_KEYS = {
     "scenario", "case", "vehicles", "requested_risk", "risk_in_sample", "risk_validated",
@@ -201,8 +204,6 @@ def test_outcome_record_of_an_evaluation_only_case(case2_outcome):
     assert outcome.result.validation.seed == base_val.seed
     assert rec["risk_validated"] >= base_val.risk - 1e-12
     # in-sample: the optimisation's samples on its own time points, flat floor vs ripples
-    from infmcm.sampling import Sobol
-
     flat = outcome.base.result.mission.evaluate(outcome.base.result.track, rule=Sobol(5, seed=0),
                                                 simulate=False)
     assert rec["risk_in_sample"] >= flat.risk - 1e-12
@@ -226,12 +227,18 @@ def test_run_prints_the_table_and_writes_json_and_files(case2_outcome, monkeypat
             "--out", str(out), "--json", str(js)]
     assert main(argv) == 0
     assert built == {"name": "2", "options": {"n_time": 3, "n_samples": 5, "seed": 0, "strategy": "shorten",
-                                                 "max_steps": 8, "meet": "tighten"}}
+                                                 "max_steps": 8, "meet": "tighten",
+                                                 "samples": Sobol(5, seed=0)}}
     text = capsys.readouterr().out
     assert "residual risk, validated" in text and "paper" in text and "55.75 %" in text
     rec = json.loads(js.read_text())
     assert RECORD_KEYS <= set(rec)
     assert rec["options"] == {"n_time": 3, "n_samples": 5}
+    # the evaluated track's own case (1, flat floor) comes along
+    base = rec["track_case"]
+    assert base["case"] == "1" and base["solver_status"] == case2_outcome.base.solver_status
+    assert base["mission_time_s"] == rec["mission_time_s"]
+    assert base["risk_validated"] == pytest.approx(case2_outcome.base.result.validation.risk)
     names = set(os.listdir(out))
     assert {"trajectories.csv", "samples.csv", "summary.csv", "validation_samples.csv", "result.json",
             "coverage.png", "ripple_1.png"} <= names
@@ -256,6 +263,138 @@ def test_run_reports_a_failed_solve_with_exit_1(monkeypatch, capsys):
 def test_cli_strategies_are_the_missions():
     from infmcm.mcm.mission import STRATEGIES
 
-    import infmcm.cli
-
     assert infmcm.cli.STRATEGIES == STRATEGIES
+
+
+# ---------------------------------------------------------------------- the sample rule
+@pytest.mark.parametrize("name", sorted(RULES))
+@pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
+def test_scenario_build_puts_the_chosen_rule_in_the_solve_options(path, name):
+    sc = load_scenario(path)
+    for case_name in sc.CASES:
+        case = sc.build(case_name, n_samples=16, seed=3, rule=name)
+        opts = case.solve_options
+        assert type(opts["samples"]) is RULES[name]
+        assert opts["samples"] == RULES[name](16, seed=3)
+        assert (opts["n_samples"], opts["seed"]) == (16, 3)  # kept for reporting
+        assert "rule" not in opts  # SearchMission.solve takes samples=, not rule=
+        if case.track_of is not None:
+            assert case.track_of.solve_options["samples"] == RULES[name](16, seed=3)
+
+
+@pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
+def test_scenario_default_rule_is_the_sobol_rule_solve_would_build(path):
+    sc = load_scenario(path)
+    assert sc.build("1").solve_options["samples"] == Sobol(512, seed=0)
+    assert sc.build("1", n_samples=64, seed=5).solve_options["samples"] == Sobol(64, seed=5)
+    with pytest.raises(ModelError, match="sample rule 'qmc': choose one of 'sobol', 'halton', 'lattice', 'mc'"):
+        sc.build("1", rule="qmc")
+    with pytest.raises(ModelError, match=r"Lattice\(n=100\).*power of two.*use n=128"):
+        sc.build("1", n_samples=100, rule="lattice")
+
+
+def test_parser_accepts_rule_and_rejects_a_bad_one(capsys):
+    parse = _parser().parse_args
+    for name in ("sobol", "halton", "lattice", "mc"):
+        assert parse(["run", SCENARIO, "--case", "1", "--rule", name]).rule == name
+    assert parse(["run", SCENARIO, "--case", "1"]).rule is None
+    with pytest.raises(SystemExit) as exc:
+        main(["run", SCENARIO, "--case", "1", "--rule", "qmc"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--rule" in err and "invalid choice: 'qmc'" in err and "sobol" in err and "lattice" in err
+
+
+@pytest.mark.parametrize("argv, options", [
+    (["--rule", "mc"], {"rule": "mc"}),
+    (["--rule", "lattice", "--n-samples", "64", "--seed", "4"], {"rule": "lattice", "n_samples": 64, "seed": 4}),
+    ([], {}),  # not given: not passed, the scenario's default holds
+])
+def test_cli_passes_the_rule_to_build_only_when_given(argv, options, monkeypatch, capsys):
+    seen = {}
+
+    def build_case(scenario, path, case, opts):
+        seen.update(opts)
+        raise InfmcmError("stop here")
+
+    monkeypatch.setattr(infmcm.cli, "build_case", build_case)
+    assert main(["run", SCENARIO, "--case", "1", "--quiet", *argv]) == 2
+    assert seen == options
+    assert "stop here" in capsys.readouterr().err
+
+
+def test_lattice_with_a_bad_sample_count_exits_2_before_solving(capsys, ipopt):
+    assert main(["run", SCENARIO, "--case", "1", "--rule", "lattice", "--n-samples", "100", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "infmcm: error: Lattice(n=100)" in err and "power of two" in err and "n=128" in err
+    assert ipopt.calls == 0
+
+
+def test_scenario_whose_build_takes_no_rule_exits_2_naming_the_flag(capsys, tmp_path):
+    path = tmp_path / "norule.py"
+    path.write_text("CASES = {'a': 'one case'}\n"
+                    "def build(case, n_time=None, seed=0):\n"
+                    "    raise AssertionError('build must not be called')\n")
+    assert main(["run", str(path), "--case", "a", "--rule", "halton", "--seed", "1", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "infmcm: error:" in err and "does not take --rule" in err and "norule.py" in err
+    assert "(it takes n_time, seed)" in err
+    # the same for the other options
+    assert main(["run", str(path), "--case", "a", "--vehicles", "2", "--n-samples", "8", "--quiet"]) == 2
+    assert "does not take --vehicles, --n-samples" in capsys.readouterr().err
+
+
+def test_scenario_whose_build_takes_any_options_gets_the_rule(capsys, tmp_path):
+    path = tmp_path / "anything.py"
+    path.write_text("from infmcm.errors import InfmcmError\n"
+                    "CASES = {'a': 'one case'}\n"
+                    "def build(case, **options):\n"
+                    "    raise InfmcmError(f'got {sorted(options.items())}')\n")
+    assert main(["run", str(path), "--case", "a", "--rule", "mc", "--quiet"]) == 2
+    assert "got [('rule', 'mc')]" in capsys.readouterr().err
+
+
+def test_outcome_record_names_the_sample_rule(case2_outcome):
+    assert outcome_record(SCENARIO, case2_outcome, {})["sample_rule"] == "Sobol(n=5, seed=0)"
+    assert outcome_record(SCENARIO, case2_outcome.base, {})["sample_rule"] == "Sobol(n=5, seed=0)"
+
+
+def test_run_with_the_lattice_rule_end_to_end(ipopt, capsys, tmp_path):
+    """Case 2 on the stand-in with --rule lattice: case 1's optimisation grid is the
+    lattice's points, case 2's in-sample risk is on them, the JSON and the table say so."""
+    js = tmp_path / "lattice.json"
+    assert main(["run", SCENARIO, "--case", "2", "--n-time", "3", "--n-samples", "8", "--seed", "2",
+                 "--strategy", "direct", "--meet", "none", "--rule", "lattice", "--quiet",
+                 "--json", str(js)]) == 0
+    assert ipopt.calls == 1
+    rec = json.loads(js.read_text())
+    assert rec["options"] == {"n_time": 3, "n_samples": 8, "seed": 2, "strategy": "direct",
+                              "meet": None, "rule": "lattice"}
+    assert rec["sample_rule"] == "Lattice(n=8, seed=2)"
+    assert rec["n_samples"] == 8
+    assert rec["validation_n_samples"] == 256  # >= 20 x 8 in 8 Sobol replicates of 2^5
+    out = capsys.readouterr().out
+    assert "sample rule" in out and "Lattice(n=8, seed=2)" in out
+
+
+def test_case_2_in_sample_risk_uses_the_chosen_rule():
+    solver = StandInIpopt()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(infmcm.solve, "_check_cyipopt", lambda: solver)
+        case = load_scenario(SCENARIO).build("2", vehicles=1, n_time=3, n_samples=8, seed=2,
+                                             strategy="direct", meet=None, rule="lattice")
+        outcome = case.run(progress=False, log=None)
+    rule = Lattice(8, seed=2)
+    base = outcome.base.result
+    # the optimisation's samples are the lattice's points
+    mission = outcome.base.case.mission
+    pts = base.results.supports(base.results.model.random_parameters[0])
+    assert pts == pytest.approx(rule.samples(mission.area.distribution()).points, abs=1e-12)
+    # case 2's in-sample risk is on the same points (not Sobol' ones of the same seed)
+    ins = outcome.case.mission.evaluate(base.track, seafloor=outcome.case.evaluate_on, rule=rule,
+                                        simulate=False)
+    assert outcome.result.risk_in_sample == pytest.approx(ins.risk, rel=1e-12)
+    sob = outcome.case.mission.evaluate(base.track, seafloor=outcome.case.evaluate_on,
+                                        rule=Sobol(8, seed=2), simulate=False)
+    assert abs(sob.risk - ins.risk) > 1e-9
+    assert outcome.result.validation.n_samples == 256  # 20 x the rule's 8, as case 1's

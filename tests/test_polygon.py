@@ -492,8 +492,9 @@ def test_quadrilateral_scenario_builds():
     assert all(v.turn_rate_max == pytest.approx(math.radians(3.0)) for v in m.vehicles)
     assert (m.vehicles[0].x0, m.vehicles[0].y0) == pytest.approx((15.5, 13.5), abs=1e-12)
     two = sc.build("2")
-    assert [len(s.seafloor.zones) for s in two.stages] == [0, 2, 2, 2, 2]
-    assert [s.seafloor.zones[0].window_rad for s in two.stages[1:]] == [0.8, 0.4, 0.2, 0.1]
+    assert [len(s.seafloor.zones) for s in two.stages] == [2, 2, 2, 2, 2]
+    assert [s.seafloor.zones[0].window_rad for s in two.stages] == [0.8, 0.4, 0.2, 0.14, 0.1]
+    assert two.stage_options[0]["start_time_s"] == pytest.approx(1.5 * two.stages[0].initial_mission_time())
     zones = two.mission.seafloor.zones
     assert [z.crest_angle_deg for z in zones] == [135.0, 60.0]
     area = simple_polygon("area", sc.AREA)

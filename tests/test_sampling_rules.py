@@ -321,3 +321,34 @@ def test_missing_qmcpy_is_a_setup_error(monkeypatch):
     monkeypatch.setattr(sampling.importlib.util, "find_spec", lambda name: None)
     with pytest.raises(SetupError, match=r"pip install 'qmcpy>=2.4'"):
         sampling._qmcpy_vector_folder()
+
+
+# ---------------------------------------------------------------- rules by name
+
+
+def test_rules_by_name_build_each_rule():
+    from infmcm.sampling import RULES, rule_named
+
+    assert RULES == {"sobol": Sobol, "halton": Halton, "lattice": Lattice, "mc": MonteCarlo}
+    for name, cls in RULES.items():
+        rule = rule_named(name, 64, seed=7)
+        assert type(rule) is cls and rule == cls(64, seed=7)
+        assert rule.describe().startswith(f"{cls.__name__}(n=64, seed=7")
+    assert rule_named("sobol", 16) == Sobol(16, seed=0)
+
+
+@pytest.mark.parametrize("name", ["qmc", "Sobol", "", None, Sobol])
+def test_unknown_rule_name_is_a_model_error_naming_the_choices(name):
+    from infmcm.sampling import rule_named
+
+    with pytest.raises(ModelError, match=r"sample rule .*choose one of 'sobol', 'halton', 'lattice', 'mc'"):
+        rule_named(name, 64)
+
+
+def test_rule_by_name_passes_on_the_rules_own_errors():
+    from infmcm.sampling import rule_named
+
+    with pytest.raises(ModelError, match=r"Lattice\(n=100\).*power of two.*use n=128"):
+        rule_named("lattice", 100)
+    with pytest.raises(ModelError, match="seed must be a non-negative integer"):
+        rule_named("mc", 16, seed=-1)

@@ -306,3 +306,30 @@ def test_optimisation_through_atan2_and_normal_cdf():
     assert abs(np.arctan2(res.value(m.y), res.value(m.x)) - c) < 1e-10
     np.testing.assert_allclose([res.value(m.x), res.value(m.y)], proj, atol=1e-10)
     assert res.value(m.s) == pytest.approx(special.ndtri(0.9), abs=1e-10)
+
+
+def test_csr_hessian_summation_gives_the_same_sums():
+    """The CSR maps patched into PyNumero's Hessian summation give exactly the sums of
+    its own COO maps."""
+    import numpy as np
+    from pyomo.contrib.pynumero.interfaces import utils
+    from scipy.sparse import coo_matrix, random as sprandom
+
+    from infmcm.solve import _csr_hessian_summation
+
+    rng = np.random.default_rng(3)
+    mats = [coo_matrix(sprandom(60, 60, density=0.1, random_state=k)) for k in range(3)]
+    plain = utils.CondensedSparseSummation(mats)
+    maps = [m.copy() for m in plain._maps]
+    _csr_hessian_summation()
+    _csr_hessian_summation()  # idempotent
+    patched = utils.CondensedSparseSummation(mats)
+    for _ in range(2):
+        new = [coo_matrix((rng.normal(size=m.nnz), (m.row, m.col)), shape=m.shape) for m in mats]
+        want = np.zeros(len(patched._row))
+        for mp, m in zip(maps, new):
+            want += mp.dot(m.data)
+        got = patched.sum(new)
+        np.testing.assert_array_equal(got.data, want)
+        np.testing.assert_array_equal(got.row, patched._row)
+        assert got.shape == (60, 60)

@@ -23,12 +23,13 @@ from .sensor import ForwardLookingSonar, smooth_window
 from .vehicle import NomotoVehicle
 from .mission import BoxArea, Evaluation, MissionResult, SearchMission, Track
 from .area import PolygonArea
-from .cases import Case, CaseOutcome
+from .cases import Case, CaseOutcome, continuation_case
 
 __all__ = [
     "BoxArea",
     "Case",
     "CaseOutcome",
+    "continuation_case",
     "Evaluation",
     "MissionResult",
     "NomotoVehicle",

@@ -50,13 +50,17 @@ class Case:
             base = self.track_of.run(progress=progress, log=log)
             mission = self.mission
             opts = self.solve_options
-            n_val = 20 * opts.get("n_samples", 512)
+            # the optimisation's own sample rule: solve_options' samples, else what
+            # SearchMission.solve builds from n_samples and seed
+            rule = opts.get("samples")
+            if rule is None:
+                rule = Sobol(opts.get("n_samples", 512), seed=opts.get("seed", 0))
+            n_val = 20 * rule.n
             ev = mission.evaluate(base.result.track, seafloor=self.evaluate_on, n_samples=n_val,
                                   n_time=5 * len(base.result.track.times_s),
                                   seed=opts.get("seed", 0) + 10_000_019)
             # in-sample: the optimisation's own samples and time grid
-            ins = mission.evaluate(base.result.track, seafloor=self.evaluate_on,
-                                   rule=Sobol(opts.get("n_samples", 512), seed=opts.get("seed", 0)),
+            ins = mission.evaluate(base.result.track, seafloor=self.evaluate_on, rule=rule,
                                    simulate=False)
             result = MissionResult(mission, base.result.results, base.result.track, ins.risk,
                                    validation=ev, seconds={"evaluate": ev.seconds})
@@ -84,6 +88,28 @@ class Case:
         else:
             status = result.results.ipopt_status
         return CaseOutcome(self, result, status, compute, compute, iterations=iterations)
+
+
+def continuation_case(name, description, missions, solve_options, time_factor=1.5,
+                      reference=None) -> Case:
+    """A case solved by continuation over ``missions`` (for example one sea floor per
+    ripple window, wide to narrow, the last the real one): the first is solved from the
+    starting track at a long mission time, ``time_factor`` x its
+    :meth:`~infmcm.mcm.SearchMission.initial_mission_time` (the flat-floor estimate),
+    each next one warm-started from the one before with one solve at that time, and
+    the last searches the time from there (the 'shorten' strategy cuts the long mission
+    down). Measured on the paper's case 3: at the flat-floor mission time the narrowest
+    window left 0.198 in sample and growing the time from it failed; at the long time
+    it left 0.055 (see the README)."""
+    if not missions:
+        raise ModelError(f"case '{name}': a continuation needs at least one mission")
+    if not time_factor > 0:
+        raise ModelError(f"case '{name}': time_factor {time_factor!r} must be positive, e.g. 1.5")
+    long = time_factor * missions[0].initial_mission_time()
+    stage_options = [{"max_steps": 1} for _ in missions[:-1]] + [{}]
+    stage_options[0]["start_time_s"] = long
+    return Case(name, description, stages=list(missions), solve_options=solve_options,
+                reference=reference or {}, stage_options=stage_options)
 
 
 @dataclass

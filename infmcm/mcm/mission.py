@@ -30,6 +30,7 @@ from ..sampling import MonteCarlo, SampleRule, Sobol
 from ..transcribe.options import Collocation
 from .seafloor import SeaFloor
 from .sensor import ForwardLookingSonar
+from .patterns import racetrack
 from .vehicle import NomotoVehicle
 
 
@@ -148,6 +149,8 @@ STRATEGIES = ("shorten", "time_search", "direct")
 #: How the optimisation model steers: 'nomoto' (states x, y, psi, r; dr/dt = (K u - r)/T)
 #: or 'quasi_steady' (r = K u; states x, y, psi), see :class:`SearchMission`.
 STEERING = ("quasi_steady", "nomoto")
+#: starting-track patterns of :meth:`SearchMission.initial_track`
+GUESSES = ("spiral", "racetrack")
 #: How :meth:`SearchMission.solve` makes a plan meet the risk on fresh samples.
 MEET = ("tighten", "relax", None)
 
@@ -170,7 +173,7 @@ class SearchMission:
 
     def __init__(self, area=None, vehicles=None, sensor=None, seafloor=None, risk=0.1,
                  length_unit_m=100.0, heading_bound=6 * math.pi, tf_bounds=(60.0, 36000.0),
-                 name="search-mission", steering="nomoto"):
+                 name="search-mission", steering="nomoto", guess="spiral"):
         self.area = area if area is not None else BoxArea()
         self.vehicles = tuple(vehicles) if vehicles is not None else (NomotoVehicle(),)
         if not self.vehicles:
@@ -204,6 +207,9 @@ class SearchMission:
             raise ModelError(f"SearchMission steering = {steering!r}: choose one of "
                              f"{', '.join(map(repr, STEERING))}")
         self.steering = steering
+        if guess not in GUESSES:
+            raise ModelError(f"SearchMission guess = {guess!r}: choose one of {', '.join(map(repr, GUESSES))}")
+        self.guess = guess
 
     # ------------------------------------------------------------------ the model
     def heading_bounds(self, v: NomotoVehicle):
@@ -326,12 +332,31 @@ class SearchMission:
         t = (1.0 - self.risk) * self.area.size / (self.sweep_width() * V * len(self.vehicles))
         return float(np.clip(1.1 * t, *self.tf_bounds))
 
-    def initial_track(self, n=400, mission_time_s=None) -> Track:
-        """An n-arm Archimedean spiral from each vehicle's start, arm spacing n x W, laid
-        out by integrating the Nomoto kinematics (so the guess satisfies the dynamics)."""
+    def initial_track(self, n=400, mission_time_s=None, pattern=None) -> Track:
+        """The starting track for ``mission_time_s``: ``pattern`` 'spiral' (an n-arm
+        Archimedean spiral from each vehicle's start, arm spacing n x W) or 'racetrack'
+        (:func:`~infmcm.mcm.patterns.racetrack`, legs perpendicular to the first ripple
+        zone's crests, or along the first vehicle's heading on a flat floor, spaced W);
+        default the mission's ``guess``. Both follow the vehicle kinematics, so the guess
+        satisfies the dynamics. Measured on the paper's case 3 (0.1 rad ripple window
+        continued from 0.8 rad, 40 x 2 Radau, 512 samples): from the spiral at 3000 s
+        every stage converged; from the racetrack at 3300 s the first stage stopped at
+        IPOPT's 1500-iteration limit (risk 0.151), so the spiral stays the default."""
         tf = self.initial_mission_time() if mission_time_s is None else mission_time_s
+        pattern = self.guess if pattern is None else pattern
+        if pattern not in GUESSES:
+            raise ModelError(f"initial_track pattern {pattern!r}: choose 'spiral' or 'racetrack'")
         W = self.sweep_width()
         nveh = len(self.vehicles)
+        if pattern == "racetrack":
+            zones = self.seafloor.zones
+            heading = (zones[0].crest_angle_rad + math.pi / 2) if zones else self.vehicles[0].heading0
+            states, t = [], None
+            for k, v in enumerate(self.vehicles):
+                t, st = racetrack(v, self.area.outline(), heading, W, tf, self.length_unit_m,
+                                  n=n, index=k, fleet=nveh)
+                states.append(st)
+            return Track(t, states, tf)
         b = nveh * W / (2 * math.pi)
         t = np.linspace(0.0, tf, n)
         states = []
@@ -354,7 +379,8 @@ class SearchMission:
               options=None, warm_start=None, progress=True, validate=True,
               validation_factor=(20, 5), time_limit=None, check=False,
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
-              measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05):
+              measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
+              meet_max_samples=None, start_time_s=None, element_s=60.0):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -362,13 +388,21 @@ class SearchMission:
         while the validated upper 95 % bound exceeds R, up to ``meet_rounds`` more passes
         are made. 'tighten' (default): the next pass asks for the in-sample risk
         R - gap, the gap being the last pass's validated upper bound minus its in-sample
-        risk, starting from the plans found so far (the same samples: the gap is the
-        fit to them). 'relax' (the follow-up paper's relaxation): the next pass optimises
+        risk, starting from the plans found so far. The gap is split in two: the plan
+        re-evaluated on its own samples but on the validation's finer, re-simulated time
+        grid gives the part due to the time grid; the rest is due to the samples (the
+        plan fitted to its sample set, and the validation's own error). When the sample
+        part is the larger, the next pass also doubles the samples (up to
+        ``meet_max_samples``, default 4 x the first pass's), since more samples is what
+        shrinks that part; otherwise it refines the time grid 1.5 x (``element_s`` / 1.5,
+        or ``n_time`` x 1.5; at most 4 x the first pass's elements; not a given ``time``).
+        'relax' (the follow-up paper's relaxation): the next pass optimises
         on the search area enlarged by ``relax_step`` more (about its centre, k x
         relax_step after k rounds), validated on the real area. None: one pass. Each
         round is validated on its own fresh samples (seeds differ), so the reported
         validation is independent of the choice it ends; ``result.risk_met`` says
-        whether the bound is at or below R, ``result.rounds`` lists the rounds.
+        whether the bound is at or below R, ``result.rounds`` lists the rounds as
+        (asked risk, T, in-sample risk, validated upper bound, iterations, samples).
 
         ``strategy="shorten"`` (default): see :meth:`_shorten`; solve at one time, cut
         the plan where its risk is met, re-optimise the cut plan, repeat (the strategies
@@ -384,9 +418,21 @@ class SearchMission:
         plan; the fixed-time problems converged (compare with
         ``benchmarks/mission_strategies.py``).
 
-        The time grid defaults to Radau collocation with ``n_time`` elements (2 points
-        each); the samples to a scrambled Sobol' rule of ``n_samples`` points.
+        The time grid: Radau collocation with 2 points per element; ``n_time`` elements
+        when given, else each fixed-time solve at mission time T gets
+        max(40, ceil(T / element_s)) elements, so that an element stays shorter than
+        ``element_s`` seconds (60 s: 150 m at 2.5 m/s, a 180-degree turn at 3 deg/s) as
+        the strategy changes T; a given ``time`` is used as it is. The samples: a
+        scrambled Sobol' rule of ``n_samples`` points, or the rule ``samples``.
+
+        ``start_time_s``: the mission time of the first solve when there is no warm
+        start (default :meth:`initial_mission_time`, from the flat-floor sweep width);
+        with 'shorten', a long start time that meets the risk easily is cut down.
         """
+        if start_time_s is not None and not (isinstance(start_time_s, (int, float))
+                                             and self.tf_bounds[0] <= start_time_s <= self.tf_bounds[1]):
+            raise ModelError(f"start_time_s = {start_time_s!r}: give seconds within the mission's "
+                             f"tf_bounds {self.tf_bounds}")
         if strategy not in STRATEGIES:
             raise ModelError(f"strategy {strategy!r}: choose one of {', '.join(map(repr, STRATEGIES))}")
         if meet not in MEET:
@@ -395,12 +441,21 @@ class SearchMission:
             raise ModelError(f"meet_rounds = {meet_rounds!r}: give a whole number >= 0")
         if not 0 < relax_step < 1:
             raise ModelError(f"relax_step = {relax_step!r}: give a fraction in (0, 1), e.g. 0.05")
-        kw = dict(n_time=n_time, n_samples=n_samples, seed=seed, time=time, samples=samples,
-                  options=options, progress=progress, validation_factor=validation_factor,
-                  time_limit=time_limit, check=check, strategy=strategy, risk_band=risk_band,
-                  time_tol=time_tol, max_steps=max_steps, log=log, measure_form=measure_form)
+        if not (isinstance(element_s, (int, float)) and element_s > 0):
+            raise ModelError(f"element_s = {element_s!r}: give the longest element in seconds, e.g. 60")
+        kw = dict(element_s=float(element_s), n_time=n_time, n_samples=n_samples, seed=seed,
+                  time=time, samples=samples, options=options, progress=progress,
+                  validation_factor=validation_factor, time_limit=time_limit, check=check, strategy=strategy, risk_band=risk_band,
+                  time_tol=time_tol, max_steps=max_steps, log=log, measure_form=measure_form,
+                  start_time_s=start_time_s)
+        rule = samples if samples is not None else Sobol(n_samples, seed=seed)
+        if not isinstance(rule, SampleRule):
+            raise ModelError("samples must be a SampleRule")
+        max_n = 4 * rule.n if meet_max_samples is None else int(meet_max_samples)
+        kw["samples"] = rule
         t0 = _time.perf_counter()
         out = self._solve_pass(warm_start=warm_start, validate=validate, validation_seed=0, **kw)
+        out.samples = rule
         rounds = [out]
         plans = list(out.plans)
         if validate and meet is not None:
@@ -415,8 +470,26 @@ class SearchMission:
                         if log:
                             log(f"  meet: the gap {gap:.4f} leaves no in-sample target above {0.25 * self.risk:.4f}; stopping")
                         break
+                    # the gap's time-grid part: the same samples on the validation's grid
+                    fine = self.evaluate(last.track, rule=rule, replicates=1,
+                                         n_time=validation_factor[1] * len(last.track.times_s)).risk
+                    grid_part, sample_part = fine - last.risk_in_sample, last.validation.ci95[1] - fine
+                    more = ""
+                    if sample_part > grid_part:
+                        if 2 * rule.n <= max_n:
+                            rule = rule.with_n(2 * rule.n)
+                            more = f"; {rule.n} samples"
+                    elif time is None and kw["n_time"] is not None:
+                        if 1.5 * kw["n_time"] <= 4 * n_time:
+                            kw["n_time"] = int(math.ceil(1.5 * kw["n_time"]))
+                            more = f"; {kw['n_time']} elements"
+                    elif time is None and kw["element_s"] / 1.5 >= element_s / 4:
+                        kw["element_s"] = kw["element_s"] / 1.5
+                        more = f"; elements of at most {kw['element_s']:.1f} s"
+                    kw["samples"] = rule
                     sub = self._copy(risk=asked)
-                    what = f"in-sample target {asked:.4f} (gap {gap:.4f})"
+                    what = (f"in-sample target {asked:.4f} (gap {gap:.4f}: time grid {grid_part:.4f}, "
+                            f"samples {sample_part:.4f}){more}")
                 else:
                     sub = self._copy(area=self.area.enlarged(1.0 + k * relax_step))
                     what = f"optimisation area enlarged by {100 * k * relax_step:.0f} %"
@@ -425,8 +498,9 @@ class SearchMission:
                         f"{last.validation.ci95[1]:.4f} > {self.risk:.4f}; {what}")
                 nxt = sub._solve_pass(warm_start=last if meet == "relax" else None, plans=plans,
                                       validate=False, validation_seed=k, **kw)
+                nxt.samples = rule
                 if nxt.results.success:
-                    nxt = self._revalidate(nxt, samples, n_samples, seed, validation_factor, k)
+                    nxt = self._revalidate(nxt, rule, rule.n, seed, validation_factor, k)
                 nxt.planned_on, nxt.mission = sub, self
                 plans += nxt.plans
                 rounds.append(nxt)
@@ -442,7 +516,7 @@ class SearchMission:
             out.risk_met = bool(out.validation.ci95[1] <= self.risk)
         out.rounds = [(getattr(r, "planned_on", r.mission).risk, r.mission_time_s, r.risk_in_sample,
                        r.validation.ci95[1] if r.validation else float("nan"),
-                       r.iterations_total) for r in rounds]
+                       r.iterations_total, r.samples.n, len(r.track.times_s)) for r in rounds]
         out.iterations_total = sum(r.iterations_total for r in rounds)
         out.history = [h for r in rounds for h in r.history]
         out.seconds["solve_total"] = _time.perf_counter() - t0
@@ -461,20 +535,26 @@ class SearchMission:
         args = dict(area=self.area, vehicles=self.vehicles, sensor=self.sensor,
                     seafloor=self.seafloor, risk=self.risk, length_unit_m=self.length_unit_m,
                     heading_bound=self.heading_bound, tf_bounds=self.tf_bounds, name=self.name,
-                    steering=self.steering)
+                    steering=self.steering, guess=self.guess)
         args.update(changes)
         out = SearchMission(**args)
         out.__dict__.update({k: v for k, v in self.__dict__.items() if k not in out.__dict__})
         return out
 
-    def _solve_pass(self, n_time=None, n_samples=512, seed=0, time=None, samples=None,
+    def _solve_pass(self, n_time=None, n_samples=512, seed=0, time=None, samples=None, element_s=60.0,
                     options=None, warm_start=None, progress=True, validate=True,
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
-                    measure_form="auto", plans=(), validation_seed=0):
+                    measure_form="auto", plans=(), validation_seed=0, start_time_s=None):
         """One pass of :meth:`solve` (no meeting rounds)."""
-        if time is None:
-            time = Collocation(nfe=n_time or 40, ncp=2)
+        first_tf = self.initial_mission_time() if start_time_s is None else float(start_time_s)
+        grid_for = None
+        if time is None and n_time is None:
+            def grid_for(tf):  # elements no longer than element_s seconds, at least 40
+                return Collocation(nfe=max(40, int(math.ceil(tf / element_s - 1e-9))), ncp=2)
+            time = grid_for(first_tf)
+        elif time is None:
+            time = Collocation(nfe=n_time, ncp=2)
         if samples is None:
             samples = Sobol(n_samples, seed=seed)
         if not isinstance(samples, SampleRule):
@@ -484,19 +564,19 @@ class SearchMission:
         t0 = _time.perf_counter()
         ws = warm_start.results if isinstance(warm_start, MissionResult) else warm_start
         kw = dict(time=time, samples=samples, options=opts, progress=progress,
-                  time_limit=time_limit, check=check, measure_form=measure_form)
+                  time_limit=time_limit, check=check, measure_form=measure_form, grid_for=grid_for)
         history = []
         if strategy == "direct":
-            model = self.build("min_time")
-            res = model.solve(warm_start=ws, **kw)
+            model = self.build("min_time", mission_time_s=first_tf)
+            res = model.solve(warm_start=ws, **{k: v for k, v in kw.items() if k != "grid_for"})
             chosen = (model, res)
             history.append((float(res.value(model.tf)), self._risk_of(res, model), res))
             met = res.success
         elif strategy == "shorten":
             chosen, met, found = self._shorten(kw, samples, warm_start, ws, risk_band, time_tol,
-                                               max_steps, history, log, time, plans)
+                                               max_steps, history, log, time, plans, first_tf)
         else:
-            tf = self.initial_mission_time()
+            tf = first_tf
             if isinstance(warm_start, MissionResult):
                 tf = warm_start.mission_time_s
             target = self.risk * (1.0 - risk_band / 2)
@@ -536,7 +616,7 @@ class SearchMission:
         return out
 
     def _shorten(self, kw, samples, warm_start, ws, risk_band, time_tol, max_steps,
-                 history, log, time, plans=()):
+                 history, log, time, plans=(), first_tf=None):
         """Strategy 'shorten': solve min risk at a mission time T whose plan meets the
         requested risk R; cut that plan where its in-sample risk reaches (1 - band/2) R,
         which is a plan for the shorter time with the same dynamics up to the cut;
@@ -554,7 +634,7 @@ class SearchMission:
         if isinstance(warm_start, MissionResult):
             tf, guess, start = warm_start.mission_time_s, warm_start.track, None
         else:
-            tf, guess, start = self.initial_mission_time(), None, ws
+            tf, guess, start = (self.initial_mission_time() if first_tf is None else first_tf), None, ws
         base_guess = guess
         cuts = [(self.cut_time(tr, target, pts), T, tr) for T, tr in plans]
         cuts = [c for c in cuts if c[0] < c[1]]  # the target is reached before the end
@@ -606,6 +686,10 @@ class SearchMission:
         """One step of a time strategy: minimise the risk at mission time ``tf`` from
         ``guess`` (a Track, or the spiral) or the ``warm`` results; record and log it."""
         model = self.build("min_risk", mission_time_s=tf, guess=guess)
+        kw = dict(kw)
+        grid_for = kw.pop("grid_for", None)
+        if grid_for is not None:
+            kw["time"] = grid_for(tf)
         res = model.solve(warm_start=warm, **kw)
         R = self._risk_of(res, model)
         history.append((tf, R, res))
@@ -761,7 +845,7 @@ class SearchMission:
     def with_seafloor(self, seafloor) -> "SearchMission":
         out = SearchMission(self.area, self.vehicles, self.sensor, seafloor, self.risk,
                             self.length_unit_m, self.heading_bound, self.tf_bounds, self.name,
-                            self.steering)
+                            self.steering, self.guess)
         return out
 
 

@@ -132,16 +132,18 @@ def test_meeting_rounds_follow_the_validated_gap(meet):
                       options={"max_iter": 800}, meet=meet, meet_rounds=1)
     rounds = r.rounds
     assert 1 <= len(rounds) <= 2 and r.iterations_total == sum(x[4] for x in rounds)
-    asked0, T0, ins0, up0, _ = rounds[0]
-    assert asked0 == mission.risk
+    asked0, T0, ins0, up0, _, n0, nt0 = rounds[0]
+    assert asked0 == mission.risk and n0 == 64
     if up0 <= mission.risk:
         assert len(rounds) == 1  # met at once: no second round
     else:
         asked1 = rounds[1][0]
         if meet == "tighten":
             assert asked1 == pytest.approx(mission.risk - (up0 - ins0))
+            # doubled samples when the gap is mostly the samples', else a finer time grid
+            assert (rounds[1][5], rounds[1][6]) in ((128, nt0), (64, 1 + 2 * 18))
         else:
-            assert asked1 == mission.risk
+            assert asked1 == mission.risk and rounds[1][5] == 64
     assert r.mission is mission
     assert r.risk_met == (r.validation.ci95[1] <= mission.risk)
     meeting = [x for x in rounds if x[3] <= mission.risk]
@@ -182,3 +184,29 @@ def test_case_stage_options_override_the_solve_options_per_stage(monkeypatch):
     out = case.run(progress=False, log=None)
     assert seen == [1, 3]
     assert out.result.results.success
+
+
+@pytest.mark.parametrize("strategy", ["shorten", "time_search"])
+def test_start_time_sets_the_first_solve(strategy):
+    mission = small_mission()
+    r = mission.solve(n_time=6, n_samples=16, progress=False, max_steps=1, strategy=strategy,
+                      meet=None, validate=False, start_time_s=777.0, options={"max_iter": 50})
+    assert r.history[0][0] == 777.0
+    with pytest.raises(ModelError, match="start_time_s"):
+        mission.solve(start_time_s=1e9)
+
+
+def test_continuation_case_starts_long_and_searches_the_time_last():
+    from infmcm.mcm import continuation_case
+
+    ms = [small_mission(), small_mission(), small_mission()]
+    case = continuation_case("c", "three stages", ms, {"n_time": 4}, time_factor=2.0)
+    long = 2.0 * ms[0].initial_mission_time()
+    assert case.stages == ms and case.solve_options == {"n_time": 4}
+    assert case.stage_options == [{"max_steps": 1, "start_time_s": long}, {"max_steps": 1}, {}]
+    one = continuation_case("d", "one stage", ms[:1], {})
+    assert one.stage_options == [{"start_time_s": 1.5 * ms[0].initial_mission_time()}]
+    with pytest.raises(ModelError, match="at least one mission"):
+        continuation_case("e", "none", [], {})
+    with pytest.raises(ModelError, match="time_factor"):
+        continuation_case("f", "bad", ms, {}, time_factor=0.0)
