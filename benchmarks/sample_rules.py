@@ -1,10 +1,12 @@
 """Sample rules of the optimisation compared on the paper's one-vehicle case 1, over seeds.
 
     .venv/bin/python benchmarks/sample_rules.py [--n-time 20] [--n-samples 256] [--seeds 8]
-        [--rules sobol,halton,lattice,mc] [--jobs 1] [--json OUT]
+        [--first-seed 0] [--rules sobol,halton,lattice,mc] [--jobs 1] [--json OUT]
+    .venv/bin/python benchmarks/sample_rules.py --merge OUT1 OUT2 ...   # tables of saved runs
 
 For every rule (``infmcm.sampling.RULES``: scrambled Sobol', scrambled Halton, the
-randomly shifted rank-1 lattice, plain Monte Carlo) and every seed 0..K-1 it runs case 1
+randomly shifted rank-1 lattice, plain Monte Carlo) and every seed F..F+K-1 (``--first-seed``
+F, default 0; ``--seeds`` K, default 8) it runs case 1
 of ``scenarios/paper_sand_ripples.py`` with one vehicle, ``build("1", vehicles=1,
 n_time=..., n_samples=..., seed=s, rule=r)`` and ``case.run()``: the scenario's defaults
 otherwise (``shorten`` with ``tighten`` rounds). Each run is its own subprocess
@@ -186,8 +188,15 @@ def main(argv=None):
     ap.add_argument("--jobs", type=_positive, default=1, help="runs at a time (default 1)")
     ap.add_argument("--vehicles", type=_positive, default=1)
     ap.add_argument("--json", default=None, help="write the runs and the summary here (after every run)")
+    ap.add_argument("--first-seed", type=int, default=0, help="the first seed (default 0)")
+    ap.add_argument("--merge", nargs="+", metavar="JSON",
+                    help="no runs: print the tables of the runs saved in these --json files "
+                         "(same grid and samples; seeds split between them)")
     ap.add_argument("--one", nargs=2, metavar=("RULE", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+
+    if args.merge:
+        return merge(args.merge)
 
     if args.one:
         rule, seed = args.one[0], int(args.one[1])
@@ -208,9 +217,10 @@ def main(argv=None):
     if args.json and os.path.dirname(args.json):
         os.makedirs(os.path.dirname(args.json), exist_ok=True)
     # interleaved (all rules at seed 0, then seed 1, ...): a partial benchmark stays balanced
-    todo = [(r, s) for s in range(args.seeds) for r in rules]
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    todo = [(r, s) for s in seeds for r in rules]
     print(f"case 1, {args.vehicles} vehicle(s), {args.n_time} elements, {args.n_samples} samples; "
-          f"rules {', '.join(rules)} (of {', '.join(RULES)}); seeds 0..{args.seeds - 1}; "
+          f"rules {', '.join(rules)} (of {', '.join(RULES)}); seeds {seeds[0]}..{seeds[-1]}; "
           f"{len(todo)} runs, {args.jobs} at a time", flush=True)
     print(RUN_HEAD, flush=True)
     runs, lock = [], threading.Lock()
@@ -220,7 +230,7 @@ def main(argv=None):
         if args.json:
             order = sorted(runs, key=lambda r: (rules.index(r["rule"]), r["seed"]))
             data = {"n_time": args.n_time, "n_samples": args.n_samples, "vehicles": args.vehicles,
-                    "seeds": args.seeds, "rules": rules, "requested_risk": RISK,
+                    "seeds": list(seeds), "rules": rules, "requested_risk": RISK,
                     "runs": order, "summary": summary(order, rules),
                     "complete": len(runs) == len(todo)}
             with open(args.json, "w") as fh:
@@ -234,8 +244,38 @@ def main(argv=None):
                 runs.append(rec)
                 print(run_row(rec), flush=True)
                 save()
-    runs.sort(key=lambda r: (rules.index(r["rule"]), r["seed"]))
     print(f"\nall runs ({time.perf_counter() - t0:.0f} s wall):")
+    tables(runs, rules)
+    if args.json:
+        print(f"\nwrote {args.json}")
+    return 0
+
+
+def merge(paths):
+    """The tables of the runs saved by earlier ``--json`` files (one grid, one sample count)."""
+    runs, rules, grids = [], [], set()
+    for p in paths:
+        with open(p) as fh:
+            data = json.load(fh)
+        grids.add((data["n_time"], data["n_samples"], data["vehicles"]))
+        runs += data["runs"]
+        rules += [r for r in data["rules"] if r not in rules]
+    if len(grids) != 1:
+        raise SystemExit(f"--merge: the files ran different grids {sorted(grids)}; merge runs of one grid")
+    seen = set()
+    for r in runs:
+        if (r["rule"], r["seed"]) in seen:
+            raise SystemExit(f"--merge: rule {r['rule']} seed {r['seed']} is in two files")
+        seen.add((r["rule"], r["seed"]))
+    n_time, n_samples, vehicles = grids.pop()
+    print(f"case 1, {vehicles} vehicle(s), {n_time} elements, {n_samples} samples; "
+          f"{len(runs)} runs from {', '.join(paths)}")
+    tables(runs, rules)
+    return 0
+
+
+def tables(runs, rules):
+    runs = sorted(runs, key=lambda r: (rules.index(r["rule"]), r["seed"]))
     print(RUN_HEAD)
     for r in runs:
         print(run_row(r))
@@ -244,9 +284,6 @@ def main(argv=None):
     print(SUM_HEAD)
     for s in summary(runs, rules):
         print(sum_row(s))
-    if args.json:
-        print(f"\nwrote {args.json}")
-    return 0
 
 
 if __name__ == "__main__":

@@ -107,7 +107,7 @@ def outcome_record(scenario_path, outcome, options) -> dict:
         "iterations": outcome.iterations if not outcome.case.evaluation_only else outcome.base.iterations,
         "n_time": len(r.track.times_s),
         "n_samples": int(res.grid.size(res.model.random_parameters[0])),
-        "sample_rule": sample_rule(outcome.case),
+        "sample_rule": sample_rule(outcome),
         "options": options,
         "reference": outcome.case.reference,
     }
@@ -117,13 +117,18 @@ def outcome_record(scenario_path, outcome, options) -> dict:
     return rec
 
 
-def sample_rule(case) -> str:
-    """describe() of the rule the case optimises on: its solve_options' ``samples``, else
-    the scrambled Sobol' rule SearchMission.solve builds from ``n_samples`` and ``seed``."""
-    opts = case.solve_options
-    rule = opts.get("samples")
+def sample_rule(outcome) -> str:
+    """describe() of the rule the returned plan was optimised on: the result's (a meeting
+    round may have doubled the samples; for an evaluation, the evaluated track's), else
+    the case's solve_options' ``samples``, else the scrambled Sobol' rule
+    SearchMission.solve builds from ``n_samples`` and ``seed``."""
+    src = outcome.base if outcome.base is not None else outcome
+    rule = getattr(src.result, "samples", None)
     if rule is None:
-        rule = Sobol(opts.get("n_samples", 512), seed=opts.get("seed", 0))
+        opts = outcome.case.solve_options
+        rule = opts.get("samples")
+        if rule is None:
+            rule = Sobol(opts.get("n_samples", 512), seed=opts.get("seed", 0))
     return rule.describe()
 
 

@@ -357,6 +357,15 @@ def test_scenario_whose_build_takes_any_options_gets_the_rule(capsys, tmp_path):
 def test_outcome_record_names_the_sample_rule(case2_outcome):
     assert outcome_record(SCENARIO, case2_outcome, {})["sample_rule"] == "Sobol(n=5, seed=0)"
     assert outcome_record(SCENARIO, case2_outcome.base, {})["sample_rule"] == "Sobol(n=5, seed=0)"
+    # a meeting round that doubled the samples: the rule of the returned plan
+    base = case2_outcome.base.result
+    old = getattr(base, "samples", None)
+    base.samples = Sobol(10, seed=0)
+    try:
+        assert outcome_record(SCENARIO, case2_outcome, {})["sample_rule"] == "Sobol(n=10, seed=0)"
+        assert outcome_record(SCENARIO, case2_outcome.base, {})["sample_rule"] == "Sobol(n=10, seed=0)"
+    finally:
+        base.samples = old
 
 
 def test_run_with_the_lattice_rule_end_to_end(ipopt, capsys, tmp_path):

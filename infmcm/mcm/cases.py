@@ -50,9 +50,10 @@ class Case:
             base = self.track_of.run(progress=progress, log=log)
             mission = self.mission
             opts = self.solve_options
-            # the optimisation's own sample rule: solve_options' samples, else what
+            # the rule the track was optimised on (its last round's: meeting rounds may
+            # have doubled the samples), else solve_options' samples, else what
             # SearchMission.solve builds from n_samples and seed
-            rule = opts.get("samples")
+            rule = getattr(base.result, "samples", None) or opts.get("samples")
             if rule is None:
                 rule = Sobol(opts.get("n_samples", 512), seed=opts.get("seed", 0))
             n_val = 20 * rule.n
