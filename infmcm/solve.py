@@ -78,8 +78,9 @@ def _csr_hessian_summation():
     ``CondensedSparseSummation`` keeps its maps as COO matrices, whose ``dot`` converts
     to CSR on every call. On the paper's case 1 (40 elements x 512 samples, 150
     iterations under cProfile, a loaded machine) the summation took 16 ms an iteration
-    with the COO maps and 12 ms with these. The product is the same CSR product either
-    way; only the repeated conversion goes (tests/test_solve.py checks equality)."""
+    with the COO maps and 12 ms with these. The sums are the same up to the order of
+    the additions (tests/test_solve.py); that rounding-level difference is enough to
+    send a solve on this problem down another path to another local optimum."""
     from pyomo.contrib.pynumero.interfaces import utils
 
     cls = utils.CondensedSparseSummation

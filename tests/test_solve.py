@@ -309,8 +309,8 @@ def test_optimisation_through_atan2_and_normal_cdf():
 
 
 def test_csr_hessian_summation_gives_the_same_sums():
-    """The CSR maps patched into PyNumero's Hessian summation give exactly the sums of
-    its own COO maps."""
+    """The CSR maps patched into PyNumero's Hessian summation give the sums of its own
+    COO maps (up to the order of the additions)."""
     import numpy as np
     from pyomo.contrib.pynumero.interfaces import utils
     from scipy.sparse import coo_matrix, random as sprandom
@@ -330,6 +330,6 @@ def test_csr_hessian_summation_gives_the_same_sums():
         for mp, m in zip(maps, new):
             want += mp.dot(m.data)
         got = patched.sum(new)
-        np.testing.assert_array_equal(got.data, want)
+        np.testing.assert_allclose(got.data, want, rtol=1e-14, atol=1e-15)
         np.testing.assert_array_equal(got.row, patched._row)
         assert got.shape == (60, 60)

@@ -99,9 +99,8 @@ def continuation_case(name, description, missions, solve_options, time_factor=1.
     :meth:`~infmcm.mcm.SearchMission.initial_mission_time` (the flat-floor estimate),
     each next one warm-started from the one before with one solve at that time, and
     the last searches the time from there (the 'shorten' strategy cuts the long mission
-    down). Measured on the paper's case 3: at the flat-floor mission time the narrowest
-    window left 0.198 in sample and growing the time from it failed; at the long time
-    it left 0.055 (see the README)."""
+    down). On the paper's case 3 this reached the requested risk where a continuation at
+    the flat-floor mission time did not (README, case 3; benchmarks/case3_starts.py)."""
     if not missions:
         raise ModelError(f"case '{name}': a continuation needs at least one mission")
     if not time_factor > 0:

@@ -338,10 +338,8 @@ class SearchMission:
         (:func:`~infmcm.mcm.patterns.racetrack`, legs perpendicular to the first ripple
         zone's crests, or along the first vehicle's heading on a flat floor, spaced W);
         default the mission's ``guess``. Both follow the vehicle kinematics, so the guess
-        satisfies the dynamics. Measured on the paper's case 3 (0.1 rad ripple window
-        continued from 0.8 rad, 40 x 2 Radau, 512 samples): from the spiral at 3000 s
-        every stage converged; from the racetrack at 3300 s the first stage stopped at
-        IPOPT's 1500-iteration limit (risk 0.151), so the spiral stays the default."""
+        satisfies the dynamics. On the paper's case 3 the spiral was the better start
+        (``benchmarks/case3_starts.py``, README), so it stays the default."""
         tf = self.initial_mission_time() if mission_time_s is None else mission_time_s
         pattern = self.guess if pattern is None else pattern
         if pattern not in GUESSES:
