@@ -400,7 +400,8 @@ class SearchMission:
         round is validated on its own fresh samples (seeds differ), so the reported
         validation is independent of the choice it ends; ``result.risk_met`` says
         whether the bound is at or below R, ``result.rounds`` lists the rounds as
-        (asked risk, T, in-sample risk, validated upper bound, iterations, samples).
+        (asked risk, T, in-sample risk, validated upper bound, iterations, samples,
+        time points).
 
         ``strategy="shorten"`` (default): see :meth:`_shorten`; solve at one time, cut
         the plan where its risk is met, re-optimise the cut plan, repeat (the strategies
@@ -443,9 +444,9 @@ class SearchMission:
             raise ModelError(f"element_s = {element_s!r}: give the longest element in seconds, e.g. 60")
         kw = dict(element_s=float(element_s), n_time=n_time, n_samples=n_samples, seed=seed,
                   time=time, samples=samples, options=options, progress=progress,
-                  validation_factor=validation_factor, time_limit=time_limit, check=check, strategy=strategy, risk_band=risk_band,
-                  time_tol=time_tol, max_steps=max_steps, log=log, measure_form=measure_form,
-                  start_time_s=start_time_s)
+                  validation_factor=validation_factor, time_limit=time_limit, check=check,
+                  strategy=strategy, risk_band=risk_band, time_tol=time_tol, max_steps=max_steps,
+                  log=log, measure_form=measure_form, start_time_s=start_time_s)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -539,8 +540,8 @@ class SearchMission:
         out.__dict__.update({k: v for k, v in self.__dict__.items() if k not in out.__dict__})
         return out
 
-    def _solve_pass(self, n_time=None, n_samples=512, seed=0, time=None, samples=None, element_s=60.0,
-                    options=None, warm_start=None, progress=True, validate=True,
+    def _solve_pass(self, n_time=None, n_samples=512, seed=0, time=None, samples=None,
+                    element_s=60.0, options=None, warm_start=None, progress=True, validate=True,
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None):
