@@ -1,6 +1,6 @@
 """Sample rules of the optimisation compared on the paper's one-vehicle case 1, over seeds.
 
-    .venv/bin/python benchmarks/sample_rules.py [--n-time 20] [--n-samples 256] [--seeds 8]
+    .venv/bin/python benchmarks/sample_rules.py [--n-time N] [--n-samples 512] [--seeds 8]
         [--first-seed 0] [--rules sobol,halton,lattice,mc] [--jobs 1] [--json OUT]
     .venv/bin/python benchmarks/sample_rules.py --merge OUT1 OUT2 ...   # tables of saved runs
 
@@ -9,7 +9,9 @@ randomly shifted rank-1 lattice, plain Monte Carlo) and every seed F..F+K-1 (``-
 F, default 0; ``--seeds`` K, default 8) it runs case 1
 of ``scenarios/paper_sand_ripples.py`` with one vehicle, ``build("1", vehicles=1,
 n_time=..., n_samples=..., seed=s, rule=r)`` and ``case.run()``: the scenario's defaults
-otherwise (``shorten`` with ``tighten`` rounds). Each run is its own subprocess
+otherwise (``shorten`` with ``tighten`` rounds). Without ``--n-time`` the grid is the
+scenario's default (elements of at most 60 s, at least 40); ``--n-samples`` defaults to
+the scenario's 512. Each run is its own subprocess
 (``--one RULE SEED``, which prints one JSON line), so the runs are independent and
 ``--jobs 2`` runs two at a time (one per core; the children get one BLAS/OpenMP thread
 each unless the environment says otherwise).
@@ -33,7 +35,11 @@ such, an upper bound by the last validation's few seconds) and None when it is n
 
 Per rule: runs, converged runs, mean and standard deviation (ddof=1) over the seeds of
 the validated risk and of the mission time (over the runs that have one), how many runs
-met the risk, the median compute time of those that did.
+met the risk, the median compute time of those that did. The final validated risk is
+steered towards the requested one by the meeting rounds, so the spread the rule itself
+causes shows best in the first pass (every run fits the requested 10 % in sample on the
+rule's samples): the per-rule table also gives the mean and sd of the first pass's
+validated upper 95 % bound (``first upper``).
 
 Not part of the test run: on the default grid each run takes minutes. A check that it
 works end to end (under a minute):
@@ -97,8 +103,9 @@ def one(rule, seed, n_time, n_samples, vehicles):
 def launch(rule, seed, args):
     """``one`` in a subprocess; its record, or a record of the failure."""
     cmd = [sys.executable, os.path.abspath(__file__), "--one", rule, str(seed),
-           "--n-time", str(args.n_time), "--n-samples", str(args.n_samples),
-           "--vehicles", str(args.vehicles)]
+           "--n-samples", str(args.n_samples), "--vehicles", str(args.vehicles)]
+    if args.n_time is not None:
+        cmd += ["--n-time", str(args.n_time)]
     env = dict(os.environ)
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         env.setdefault(var, "1")
@@ -148,11 +155,13 @@ def summary(runs, rules):
         rs = [r for r in runs if r["rule"] == rule]
         risk = _mean_sd([r.get("risk_validated") for r in rs])
         tt = _mean_sd([r.get("mission_time_s") for r in rs])
+        first = _mean_sd([r["rounds"][0]["validated_upper"] for r in rs if r.get("rounds")])
         met = [r for r in rs if r["risk_met"]]
         out.append({
             "rule": rule, "runs": len(rs), "converged": sum(r.get("status") == "optimal" for r in rs),
             "risk_validated_mean": risk[0], "risk_validated_sd": risk[1], "risk_validated_n": risk[2],
             "risk_in_sample_mean": _mean_sd([r.get("risk_in_sample") for r in rs])[0],
+            "first_upper_mean": first[0], "first_upper_sd": first[1],
             "mission_time_mean_s": tt[0], "mission_time_sd_s": tt[1], "mission_time_n": tt[2],
             "risk_met": len(met),
             "median_compute_s_met": statistics.median(r["compute_time_s"] for r in met) if met else None,
@@ -161,14 +170,16 @@ def summary(runs, rules):
 
 
 SUM_HEAD = (f"{'rule':>8} {'runs':>4} {'conv':>4} {'validated mean':>14} {'sd':>8} "
-            f"{'in-sample mean':>14} {'T mean s':>9} {'T sd s':>8} {'met':>7} {'median s (met)':>14}")
+            f"{'in-sample mean':>14} {'T mean s':>9} {'T sd s':>8} {'met':>7} {'median s (met)':>14} "
+            f"{'first upper':>11} {'sd':>8}")
 
 
 def sum_row(s):
     return (f"{s['rule']:>8} {s['runs']:>4} {s['converged']:>4} {_f(s['risk_validated_mean'], '14.4f')} "
             f"{_f(s['risk_validated_sd'], '8.4f')} {_f(s['risk_in_sample_mean'], '14.4f')} "
             f"{_f(s['mission_time_mean_s'], '9.2f')} {_f(s['mission_time_sd_s'], '8.2f')} "
-            f"{str(s['risk_met']) + '/' + str(s['runs']):>7} {_f(s['median_compute_s_met'], '14.1f')}")
+            f"{str(s['risk_met']) + '/' + str(s['runs']):>7} {_f(s['median_compute_s_met'], '14.1f')} "
+            f"{_f(s.get('first_upper_mean'), '11.4f')} {_f(s.get('first_upper_sd'), '8.4f')}")
 
 
 def _positive(text):
@@ -180,8 +191,9 @@ def _positive(text):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--n-time", type=_positive, default=20, help="finite elements of the time grid")
-    ap.add_argument("--n-samples", type=_positive, default=256,
+    ap.add_argument("--n-time", type=_positive, default=None,
+                    help="finite elements of the time grid (default: the scenario's, elements <= 60 s)")
+    ap.add_argument("--n-samples", type=_positive, default=512,
                     help="samples of the optimisation (a power of two, for lattice)")
     ap.add_argument("--seeds", type=_positive, default=8, help="seeds 0..K-1 (default 8)")
     ap.add_argument("--rules", default="sobol,halton,lattice,mc", help="comma-separated rule names")
@@ -219,7 +231,8 @@ def main(argv=None):
     # interleaved (all rules at seed 0, then seed 1, ...): a partial benchmark stays balanced
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     todo = [(r, s) for s in seeds for r in rules]
-    print(f"case 1, {args.vehicles} vehicle(s), {args.n_time} elements, {args.n_samples} samples; "
+    grid = "default grid" if args.n_time is None else f"{args.n_time} elements"
+    print(f"case 1, {args.vehicles} vehicle(s), {grid}, {args.n_samples} samples; "
           f"rules {', '.join(rules)} (of {', '.join(RULES)}); seeds {seeds[0]}..{seeds[-1]}; "
           f"{len(todo)} runs, {args.jobs} at a time", flush=True)
     print(RUN_HEAD, flush=True)
@@ -268,7 +281,8 @@ def merge(paths):
             raise SystemExit(f"--merge: rule {r['rule']} seed {r['seed']} is in two files")
         seen.add((r["rule"], r["seed"]))
     n_time, n_samples, vehicles = grids.pop()
-    print(f"case 1, {vehicles} vehicle(s), {n_time} elements, {n_samples} samples; "
+    grid = "default grid" if n_time is None else f"{n_time} elements"
+    print(f"case 1, {vehicles} vehicle(s), {grid}, {n_samples} samples; "
           f"{len(runs)} runs from {', '.join(paths)}")
     tables(runs, rules)
     return 0

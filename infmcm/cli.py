@@ -1,14 +1,15 @@
 """The ``infmcm`` command line.
 
     infmcm list SCENARIO.py
-    infmcm run SCENARIO.py --case NAME [--vehicles N] [--n-time N] [--n-samples M]
+    infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
                [--meet tighten|relax|none] [--rule sobol|halton|lattice|mc]
                [--out DIR] [--json FILE] [--quiet]
 
 ``run`` solves (or evaluates) one case, prints a results table like the paper's, writes
 the trajectory, per-sample and summary tables (CSV) and the figures (PNG) to DIR, and
-optionally one JSON object. Only the options given are passed to the scenario's
+optionally one JSON object. Without ``--case`` it runs the scenario's ``DEFAULT_CASE``
+(or its only case; ``infmcm list`` marks the default). Only the options given are passed to the scenario's
 ``build(case, **options)``; one that its build does not take is an input error. The exit
 status is 1 when the solve fails (IPOPT's status is in the message), 2 for bad input.
 """
@@ -46,6 +47,18 @@ def load_scenario(path: str):
     return module
 
 
+def default_case(scenario, path):
+    """The case ``infmcm run`` runs without ``--case``: the module's ``DEFAULT_CASE``, or
+    its only case; None when it has several and names none."""
+    name = getattr(scenario, "DEFAULT_CASE", None)
+    if name is None:
+        return next(iter(scenario.CASES)) if len(scenario.CASES) == 1 else None
+    if name not in scenario.CASES:
+        raise InfmcmError(f"scenario '{path}': DEFAULT_CASE {name!r} is not one of its cases "
+                          f"({', '.join(scenario.CASES)}); name one of them")
+    return name
+
+
 def _positive(text):
     v = int(text)
     if v < 1:
@@ -60,7 +73,7 @@ def _parser():
     ls.add_argument("scenario")
     run = sub.add_parser("run", help="solve or evaluate one case of a scenario module")
     run.add_argument("scenario")
-    run.add_argument("--case", required=True)
+    run.add_argument("--case", help="the case to run (default: the scenario's DEFAULT_CASE)")
     run.add_argument("--vehicles", type=_positive)
     run.add_argument("--n-time", type=_positive, help="finite elements of the time grid")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
@@ -206,10 +219,19 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         scenario = load_scenario(args.scenario)
+        default = default_case(scenario, args.scenario)
         if args.command == "list":
             for name, text in scenario.CASES.items():
-                print(f"{name:>6}  {text}")
+                print(f"{name:>6}{' *' if name == default else '  '} {text}")
+            if default is not None:
+                print("(* the default case: `infmcm run` without --case)")
             return 0
+        if args.case is None:
+            if default is None:
+                raise InfmcmError(
+                    f"scenario '{args.scenario}' names no DEFAULT_CASE: give --case, one of "
+                    f"{', '.join(scenario.CASES)}")
+            args.case = default
         if args.case not in scenario.CASES:
             raise InfmcmError(
                 f"scenario '{args.scenario}' has no case '{args.case}'; its cases are "

@@ -80,7 +80,14 @@ def _csr_hessian_summation():
     iterations under cProfile, a loaded machine) the summation took 16 ms an iteration
     with the COO maps and 12 ms with these. The sums are the same up to the order of
     the additions (tests/test_solve.py); that rounding-level difference is enough to
-    send a solve on this problem down another path to another local optimum."""
+    send a solve on this problem down another path to another local optimum.
+
+    It also keeps the summed matrix's row and column indices as tuples of Python ints,
+    which every call copies into new arrays element by element (np.copy of a tuple):
+    on the same problem 13 ms a call, twice an iteration (cProfile, loaded machine).
+    They are converted to integer arrays once here (the same values: the sums and the
+    solve path do not change), so the copies are plain memory copies."""
+    import numpy as np
     from pyomo.contrib.pynumero.interfaces import utils
 
     cls = utils.CondensedSparseSummation
@@ -91,6 +98,8 @@ def _csr_hessian_summation():
     def summed(self, list_of_matrices):
         if not getattr(self, "_infmcm_maps_csr", False):
             self._maps = [m.tocsr() for m in self._maps]
+            self._row = np.asarray(self._row, dtype=np.int64)
+            self._col = np.asarray(self._col, dtype=np.int64)
             self._infmcm_maps_csr = True
         return plain(self, list_of_matrices)
 

@@ -26,6 +26,8 @@ CASES = {
     "2": "the case-1 track evaluated with ripples present (paper: 55.75 % one vehicle; 57.18 % two)",
     "3": "ripples present: re-optimise (paper: 10.00 %, 2778.85 s one vehicle; 1548.00 s two)",
 }
+#: the case `infmcm run scenarios/paper_sand_ripples.py` runs without --case
+DEFAULT_CASE = "1"
 
 PAPER = {
     1: {"1": {"risk": "10.00 %", "mission time": "2088.00 s", "computation": "20.67 s"},

@@ -26,6 +26,8 @@ CASES = {
     "1": "flat floor: optimise the tracks of three vehicles",
     "2": "two ripple zones (crests 135 and 60 deg): optimise, continuing over ripple windows",
 }
+#: the case `infmcm run scenarios/quadrilateral_area.py` runs without --case
+DEFAULT_CASE = "2"
 
 #: The search area, hectometres (anticlockwise).
 AREA = ((4.0, 6.0), (26.0, 3.0), (23.0, 25.0), (7.0, 22.0))

@@ -55,12 +55,31 @@ TINY = dict(n_time=3, n_samples=5, seed=0, strategy="direct", meet=None)  # 3 Ra
 def test_list_prints_the_three_cases(capsys):
     assert main(["list", SCENARIO]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert len(out) == 3
+    assert len(out) == 4 and "the default case" in out[3]
     for name, line in zip(("1", "2", "3"), out):
         assert line.split()[0] == name
+    assert line_marks_default(out[0]) and not any(map(line_marks_default, out[1:3]))
     assert "no ripples" in out[0] and "2088.00 s" in out[0]
     assert "case-1 track" in out[1] and "55.75 %" in out[1]
     assert "re-optimise" in out[2]
+
+
+def line_marks_default(line):
+    return line.split()[1] == "*"
+
+
+@pytest.mark.parametrize("body, expect", [
+    ("CASES = {'a': 'x', 'b': 'y'}\nDEFAULT_CASE = 'b'\n", "built b"),
+    ("CASES = {'a': 'x'}\n", "built a"),  # the only case
+    ("CASES = {'a': 'x', 'b': 'y'}\n", "names no DEFAULT_CASE: give --case, one of a, b"),
+    ("CASES = {'a': 'x', 'b': 'y'}\nDEFAULT_CASE = 'c'\n", "DEFAULT_CASE 'c' is not one of its cases"),
+])
+def test_run_without_case_runs_the_default_case(body, expect, capsys, tmp_path):
+    path = tmp_path / "scen.py"
+    path.write_text("from infmcm.errors import InfmcmError\n" + body +
+                    "def build(case, **options):\n    raise InfmcmError(f'built {case}')\n")
+    assert main(["run", str(path), "--quiet"]) == 2
+    assert expect in capsys.readouterr().err
 
 
 def test_unknown_case_exits_2_naming_it_and_the_known_ones(capsys, ipopt):

@@ -332,4 +332,8 @@ def test_csr_hessian_summation_gives_the_same_sums():
         got = patched.sum(new)
         np.testing.assert_allclose(got.data, want, rtol=1e-14, atol=1e-15)
         np.testing.assert_array_equal(got.row, patched._row)
+        # the indices are those of PyNumero's own sum, now kept as integer arrays
+        np.testing.assert_array_equal(got.row, np.asarray(plain._row))
+        np.testing.assert_array_equal(got.col, np.asarray(plain._col))
+        assert got.row.dtype.kind == "i" and got.col.dtype.kind == "i"
         assert got.shape == (60, 60)

@@ -378,7 +378,7 @@ class SearchMission:
               validation_factor=(20, 5), time_limit=None, check=False,
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
-              meet_max_samples=None, start_time_s=None, element_s=60.0):
+              meet_max_samples=None, start_time_s=None, element_s=60.0, warm_options=None):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -394,6 +394,9 @@ class SearchMission:
         ``meet_max_samples``, default 4 x the first pass's), since more samples is what
         shrinks that part; otherwise it refines the time grid 1.5 x (``element_s`` / 1.5,
         or ``n_time`` x 1.5; at most 4 x the first pass's elements; not a given ``time``).
+        A gap that leaves no target above R / 4 gets the target R / 4 with that
+        refinement (the next round measures the gap again); when neither the samples nor
+        the grid can be refined any more, the rounds stop there, reported as not met.
         'relax' (the follow-up paper's relaxation): the next pass optimises
         on the search area enlarged by ``relax_step`` more (about its centre, k x
         relax_step after k rounds), validated on the real area. None: one pass. Each
@@ -424,6 +427,11 @@ class SearchMission:
         the strategy changes T; a given ``time`` is used as it is. The samples: a
         scrambled Sobol' rule of ``n_samples`` points, or the rule ``samples``.
 
+        ``warm_options``: IPOPT options added to ``options`` for the solves that start
+        from a plan rather than from the spiral (the cut re-optimisations of 'shorten'),
+        e.g. a monotone barrier from a small mu_init; default none (the same options for
+        every solve). ``benchmarks/warm_options.py`` compares them.
+
         ``start_time_s``: the mission time of the first solve when there is no warm
         start (default :meth:`initial_mission_time`, from the flat-floor sweep width);
         with 'shorten', a long start time that meets the risk easily is cut down.
@@ -440,13 +448,17 @@ class SearchMission:
             raise ModelError(f"meet_rounds = {meet_rounds!r}: give a whole number >= 0")
         if not 0 < relax_step < 1:
             raise ModelError(f"relax_step = {relax_step!r}: give a fraction in (0, 1), e.g. 0.05")
+        if warm_options is not None and not isinstance(warm_options, dict):
+            raise ModelError(f"warm_options = {warm_options!r}: give a dict of IPOPT options, "
+                             "e.g. {'mu_strategy': 'monotone', 'mu_init': 1e-4}")
         if not (isinstance(element_s, (int, float)) and element_s > 0):
             raise ModelError(f"element_s = {element_s!r}: give the longest element in seconds, e.g. 60")
         kw = dict(element_s=float(element_s), n_time=n_time, n_samples=n_samples, seed=seed,
                   time=time, samples=samples, options=options, progress=progress,
                   validation_factor=validation_factor, time_limit=time_limit, check=check,
                   strategy=strategy, risk_band=risk_band, time_tol=time_tol, max_steps=max_steps,
-                  log=log, measure_form=measure_form, start_time_s=start_time_s)
+                  log=log, measure_form=measure_form, start_time_s=start_time_s,
+                  warm_options=warm_options)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -465,10 +477,6 @@ class SearchMission:
                 if meet == "tighten":
                     gap = last.validation.ci95[1] - last.risk_in_sample
                     asked = self.risk - gap
-                    if not asked > 0.25 * self.risk:
-                        if log:
-                            log(f"  meet: the gap {gap:.4f} leaves no in-sample target above {0.25 * self.risk:.4f}; stopping")
-                        break
                     # the gap's time-grid part: the same samples on the validation's grid
                     fine = self.evaluate(last.track, rule=rule, replicates=1,
                                          n_time=validation_factor[1] * len(last.track.times_s)).risk
@@ -485,10 +493,21 @@ class SearchMission:
                     elif time is None and kw["element_s"] / 1.5 >= element_s / 4:
                         kw["element_s"] = kw["element_s"] / 1.5
                         more = f"; elements of at most {kw['element_s']:.1f} s"
+                    floor = ""
+                    if not asked > 0.25 * self.risk:
+                        if not more:
+                            if log:
+                                log(f"  meet: the gap {gap:.4f} leaves no in-sample target above "
+                                    f"{0.25 * self.risk:.4f} and the samples and the time grid are at "
+                                    f"their limits; stopping")
+                            break
+                        # a gap this large is mostly what the refinement removes: ask the
+                        # floor; the next round measures the gap again on the finer pass
+                        asked, floor = 0.25 * self.risk, " (the floor 0.25 R: the gap leaves less)"
                     kw["samples"] = rule
                     sub = self._copy(risk=asked)
-                    what = (f"in-sample target {asked:.4f} (gap {gap:.4f}: time grid {grid_part:.4f}, "
-                            f"samples {sample_part:.4f}){more}")
+                    what = (f"in-sample target {asked:.4f}{floor} (gap {gap:.4f}: time grid "
+                            f"{grid_part:.4f}, samples {sample_part:.4f}){more}")
                 else:
                     sub = self._copy(area=self.area.enlarged(1.0 + k * relax_step))
                     what = f"optimisation area enlarged by {100 * k * relax_step:.0f} %"
@@ -544,7 +563,8 @@ class SearchMission:
                     element_s=60.0, options=None, warm_start=None, progress=True, validate=True,
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
-                    measure_form="auto", plans=(), validation_seed=0, start_time_s=None):
+                    measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
+                    warm_options=None):
         """One pass of :meth:`solve` (no meeting rounds)."""
         first_tf = self.initial_mission_time() if start_time_s is None else float(start_time_s)
         grid_for = None
@@ -563,11 +583,13 @@ class SearchMission:
         t0 = _time.perf_counter()
         ws = warm_start.results if isinstance(warm_start, MissionResult) else warm_start
         kw = dict(time=time, samples=samples, options=opts, progress=progress,
-                  time_limit=time_limit, check=check, measure_form=measure_form, grid_for=grid_for)
+                  time_limit=time_limit, check=check, measure_form=measure_form, grid_for=grid_for,
+                  warm_options=warm_options)
         history = []
         if strategy == "direct":
             model = self.build("min_time", mission_time_s=first_tf)
-            res = model.solve(warm_start=ws, **{k: v for k, v in kw.items() if k != "grid_for"})
+            res = model.solve(warm_start=ws, **{k: v for k, v in kw.items()
+                                                if k not in ("grid_for", "warm_options")})
             chosen = (model, res)
             history.append((float(res.value(model.tf)), self._risk_of(res, model), res))
             met = res.success
@@ -687,6 +709,9 @@ class SearchMission:
         model = self.build("min_risk", mission_time_s=tf, guess=guess)
         kw = dict(kw)
         grid_for = kw.pop("grid_for", None)
+        warm_options = kw.pop("warm_options", None)
+        if guess is not None and warm_options:
+            kw["options"] = {**kw["options"], **warm_options}
         if grid_for is not None:
             kw["time"] = grid_for(tf)
         res = model.solve(warm_start=warm, **kw)

@@ -139,7 +139,7 @@ def test_meeting_rounds_follow_the_validated_gap(meet):
     else:
         asked1 = rounds[1][0]
         if meet == "tighten":
-            assert asked1 == pytest.approx(mission.risk - (up0 - ins0))
+            assert asked1 == pytest.approx(max(mission.risk - (up0 - ins0), 0.25 * mission.risk))
             # doubled samples when the gap is mostly the samples', else a finer time grid
             assert (rounds[1][5], rounds[1][6]) in ((128, nt0), (64, 1 + 2 * 18))
         else:
@@ -151,6 +151,45 @@ def test_meeting_rounds_follow_the_validated_gap(meet):
         assert r.risk_met and r.mission_time_s == pytest.approx(min(x[1] for x in meeting))
     else:  # none does: the one closest to it, reported as not met
         assert not r.risk_met and r.validation.ci95[1] == pytest.approx(min(x[3] for x in rounds))
+
+
+@pytest.mark.parametrize("room", [True, False])
+def test_a_gap_too_large_to_tighten_by_refines_or_stops(monkeypatch, room):
+    """A validated bound far above the in-sample risk (made so here: every validation
+    is shifted up by 0.3) leaves no in-sample target above R / 4: with room to refine,
+    the next round asks R / 4 on twice the samples; with the samples at their limit and a
+    given time grid, the rounds stop, logged, and the plan is reported as not met."""
+    import dataclasses
+
+    mission = small_mission()
+    original = SearchMission._revalidate
+
+    def shifted(self, res, *a):
+        res = original(self, res, *a)
+        v = res.validation
+        res.validation = dataclasses.replace(v, ci95=(v.ci95[0] + 0.3, v.ci95[1] + 0.3))
+        return res
+
+    monkeypatch.setattr(SearchMission, "_revalidate", shifted)
+    lines = []
+    kw = dict(n_samples=32, progress=False, max_steps=2, measure_form="kernel",
+              options={"max_iter": 400}, meet="tighten", meet_rounds=1, log=lines.append)
+    if room:
+        r = mission.solve(n_time=8, **kw)
+    else:
+        from infmcm.transcribe.options import Collocation
+
+        r = mission.solve(time=Collocation(nfe=8, ncp=2), meet_max_samples=32, **kw)
+    assert r.results.success and r.rounds[0][3] > mission.risk + 0.25
+    assert not r.risk_met
+    if room:
+        assert len(r.rounds) == 2
+        assert r.rounds[1][0] == pytest.approx(0.25 * mission.risk)
+        assert any("floor 0.25 R" in ln for ln in lines)
+        assert r.rounds[1][5] == 64 or r.rounds[1][6] > r.rounds[0][6]
+    else:
+        assert len(r.rounds) == 1
+        assert any("at their limits; stopping" in ln for ln in lines)
 
 
 def test_enlarged_areas_keep_their_centre():
@@ -210,3 +249,18 @@ def test_continuation_case_starts_long_and_searches_the_time_last():
         continuation_case("e", "none", [], {})
     with pytest.raises(ModelError, match="time_factor"):
         continuation_case("f", "bad", ms, {}, time_factor=0.0)
+
+
+def test_warm_options_reach_the_solves_that_start_from_a_plan():
+    """warm_options are added for the cut re-optimisations only: with max_iter 3 there,
+    the first solve (from the spiral) runs to convergence and every later one stops at 3."""
+    mission = small_mission()
+    r = mission.solve(n_time=12, n_samples=64, progress=False, max_steps=3, validate=False,
+                      measure_form="kernel", meet=None, options={"max_iter": 800},
+                      warm_options={"max_iter": 3})
+    hist = r.history
+    assert hist[0][1] <= mission.risk and hist[0][3] > 3  # the spiral's solve met R, unhindered
+    assert len(hist) >= 2 and all(h[3] <= 3 for h in hist[1:])
+    assert r.mission_time_s == hist[0][0]  # the capped re-optimisations did not converge
+    with pytest.raises(ModelError, match="warm_options"):
+        mission.solve(warm_options=["mu_init", 1e-4])

@@ -1,0 +1,148 @@
+"""IPOPT options for the warm-started solves of 'shorten', on the paper's case 1, over seeds.
+
+    .venv/bin/python benchmarks/warm_options.py [--seeds 4] [--first-seed 0] [--sets none,monotone]
+        [--vehicles 1] [--n-time N] [--n-samples 512] [--jobs 1] [--json OUT]
+
+Most of a case-1 solve's IPOPT iterations are spent in the re-optimisations of cut
+plans (``SearchMission.solve(strategy="shorten")``), each of which starts from a plan
+that already meets the risk. IPOPT's default here (``mu_strategy adaptive``) moves such a
+start into the interior and can wander to a worse local minimum; a monotone barrier
+from a small ``mu_init`` with small bound pushes is the usual warm-start setting. For
+every option set below and every seed, this runs ``infmcm run``'s case 1 of
+``scenarios/paper_sand_ripples.py`` (defaults: ``shorten`` with ``tighten`` rounds, the
+default grid unless ``--n-time``) with ``solve(warm_options=...)`` set, each run in its
+own subprocess (one BLAS thread unless the environment says otherwise), and prints the
+final mission time, in-sample and validated risk, whether the validated upper bound
+meets 10 %, the compute time and the IPOPT iterations; then per set the mean and sd
+over the seeds. Not part of the test run (minutes per run). Under a minute:
+
+    .venv/bin/python benchmarks/warm_options.py --seeds 1 --n-time 4 --n-samples 16
+"""
+
+import argparse
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SCENARIO = os.path.join(HERE, "..", "scenarios", "paper_sand_ripples.py")
+MARK = "WARM_OPTIONS_RESULT "
+RISK = 0.10
+
+#: name -> the warm_options of SearchMission.solve
+SETS = {
+    "none": None,
+    "monotone": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6},
+}
+
+
+def one(name, seed, n_time, n_samples, vehicles):
+    from infmcm.cli import load_scenario, outcome_record
+
+    scenario = load_scenario(SCENARIO)
+    options = dict(vehicles=vehicles, n_time=n_time, n_samples=n_samples, seed=seed)
+    case = scenario.build("1", **options)
+    if case.mission.risk != RISK:
+        raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
+    case.solve_options["warm_options"] = SETS[name]
+    outcome = case.run(progress=False, log=None)
+    rec = outcome_record(SCENARIO, outcome, options)
+    upper = rec["risk_validated_ci95"][1] if rec["risk_validated_ci95"] else None
+    return {"set": name, "seed": seed, "status": rec["solver_status"],
+            "mission_time_s": rec["mission_time_s"], "risk_in_sample": rec["risk_in_sample"],
+            "risk_validated": rec["risk_validated"], "upper": upper,
+            "met": bool(upper is not None and upper <= RISK),
+            "compute_time_s": rec["compute_time_s"], "iterations": rec["iterations"]}
+
+
+def launch(name, seed, args):
+    cmd = [sys.executable, os.path.abspath(__file__), "--one", name, str(seed),
+           "--n-samples", str(args.n_samples), "--vehicles", str(args.vehicles)]
+    if args.n_time is not None:
+        cmd += ["--n-time", str(args.n_time)]
+    env = dict(os.environ)
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(var, "1")
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    lines = [ln[len(MARK):] for ln in out.stdout.splitlines() if ln.startswith(MARK)]
+    if out.returncode != 0 or not lines:
+        tail = (out.stderr.strip() or out.stdout.strip()).splitlines()[-3:]
+        return {"set": name, "seed": seed, "status": f"error (exit {out.returncode})",
+                "error": " | ".join(tail), "met": False}
+    return json.loads(lines[-1])
+
+
+def _f(v, fmt):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-".rjust(int(fmt.split(".")[0].rstrip("dfs") or 0))
+    return format(v, fmt)
+
+
+def row(r):
+    if "error" in r:
+        return f"{r['set']:>9} {r['seed']:>4} {r['status']:>18}  {r['error']}"
+    return (f"{r['set']:>9} {r['seed']:>4} {r['status']:>18} {_f(r['mission_time_s'], '9.2f')} "
+            f"{_f(r['risk_in_sample'], '9.4f')} {_f(r['risk_validated'], '9.4f')} {_f(r['upper'], '7.4f')} "
+            f"{str(r['met']):>5} {_f(r['compute_time_s'], '9.1f')} {_f(r['iterations'], '6d')}")
+
+
+def _stat(values):
+    v = [x for x in values if x is not None]
+    return (statistics.fmean(v) if v else None, statistics.stdev(v) if len(v) > 1 else None)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--sets", default=",".join(SETS), help=f"comma-separated, of {', '.join(SETS)}")
+    ap.add_argument("--vehicles", type=int, default=1)
+    ap.add_argument("--n-time", type=int, default=None)
+    ap.add_argument("--n-samples", type=int, default=512)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--one", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.one:
+        rec = one(args.one[0], int(args.one[1]), args.n_time, args.n_samples, args.vehicles)
+        print(MARK + json.dumps(rec), flush=True)
+        return 0
+    names = [s.strip() for s in args.sets.split(",") if s.strip()]
+    unknown = [s for s in names if s not in SETS]
+    if unknown:
+        ap.error(f"--sets: unknown {', '.join(unknown)}; choose from {', '.join(SETS)}")
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    todo = [(n, s) for s in seeds for n in names]
+    grid = "default grid" if args.n_time is None else f"{args.n_time} elements"
+    print(f"case 1, {args.vehicles} vehicle(s), {grid}, {args.n_samples} Sobol' samples; "
+          f"warm option sets {', '.join(f'{n} = {SETS[n]}' for n in names)}; seeds "
+          f"{seeds[0]}..{seeds[-1]}", flush=True)
+    print(f"{'set':>9} {'seed':>4} {'status':>18} {'T s':>9} {'in-sample':>9} {'validated':>9} "
+          f"{'upper':>7} {'met':>5} {'compute s':>9} {'iters':>6}", flush=True)
+    t0 = time.perf_counter()
+    runs = []
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        for rec in pool.map(lambda t: launch(*t, args), todo):
+            runs.append(rec)
+            print(row(rec), flush=True)
+            if args.json:
+                with open(args.json, "w") as fh:
+                    json.dump({"sets": {n: SETS[n] for n in names}, "runs": runs}, fh, indent=1)
+    print(f"\nper set (mean, sd over seeds; {time.perf_counter() - t0:.0f} s wall):")
+    print(f"{'set':>9} {'runs':>4} {'met':>4} {'T mean':>9} {'T sd':>7} {'compute mean':>12} "
+          f"{'iters mean':>10}")
+    for n in names:
+        rs = [r for r in runs if r["set"] == n and "error" not in r]
+        T, comp, its = (_stat([r[k] for r in rs]) for k in ("mission_time_s", "compute_time_s", "iterations"))
+        print(f"{n:>9} {len(rs):>4} {sum(r['met'] for r in rs):>4} {_f(T[0], '9.2f')} {_f(T[1], '7.2f')} "
+              f"{_f(comp[0], '12.1f')} {_f(its[0], '10.0f')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
