@@ -430,7 +430,7 @@ class SearchMission:
         ``warm_options``: IPOPT options added to ``options`` for the solves that start
         from a plan rather than from the spiral (the cut re-optimisations of 'shorten'),
         e.g. a monotone barrier from a small mu_init; default none (the same options for
-        every solve). ``benchmarks/warm_options.py`` compares them.
+        every solve). ``benchmarks/solve_options.py`` compares some.
 
         ``start_time_s``: the mission time of the first solve when there is no warm
         start (default :meth:`initial_mission_time`, from the flat-floor sweep width);

@@ -1,22 +1,32 @@
-"""IPOPT options for the warm-started solves of 'shorten', on the paper's case 1, over seeds.
+"""Options of SearchMission.solve that trade compute for mission time, on the paper's case 1, over seeds.
 
-    .venv/bin/python benchmarks/warm_options.py [--seeds 4] [--first-seed 0] [--sets none,monotone]
-        [--vehicles 1] [--n-time N] [--n-samples 512] [--jobs 1] [--json OUT]
+    .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
+        [--sets default,monotone,capped,tol1pct] [--vehicles 1] [--n-time N] [--n-samples 512]
+        [--jobs 1] [--json OUT]
 
 Most of a case-1 solve's IPOPT iterations are spent in the re-optimisations of cut
-plans (``SearchMission.solve(strategy="shorten")``), each of which starts from a plan
-that already meets the risk. IPOPT's default here (``mu_strategy adaptive``) moves such a
-start into the interior and can wander to a worse local minimum; a monotone barrier
-from a small ``mu_init`` with small bound pushes is the usual warm-start setting. For
-every option set below and every seed, this runs ``infmcm run``'s case 1 of
-``scenarios/paper_sand_ripples.py`` (defaults: ``shorten`` with ``tighten`` rounds, the
-default grid unless ``--n-time``) with ``solve(warm_options=...)`` set, each run in its
-own subprocess (one BLAS thread unless the environment says otherwise), and prints the
-final mission time, in-sample and validated risk, whether the validated upper bound
-meets 10 %, the compute time and the IPOPT iterations; then per set the mean and sd
-over the seeds. Not part of the test run (minutes per run). Under a minute:
+plans (``strategy="shorten"``), each of which starts from a plan that already meets the
+risk; a few of them wander for hundreds of iterations to a worse local minimum, and the
+last steps shorten the mission by well under 1 % each. The option sets (``SETS``):
 
-    .venv/bin/python benchmarks/warm_options.py --seeds 1 --n-time 4 --n-samples 16
+- ``default``: the solve's defaults;
+- ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
+  of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
+  is already good into the interior);
+- ``capped``: ``warm_options`` = max_iter 400 for the re-optimisations (the converging
+  ones take 30-250 iterations; one that hits the cap counts as missing the risk, so the
+  next cut is halved);
+- ``tol1pct``: ``time_tol`` 0.01 (stop shortening once a cut gains under 1 %, not 0.5 %).
+
+For every set and seed this runs case 1 of ``scenarios/paper_sand_ripples.py``
+(defaults: ``shorten`` with ``tighten`` rounds, the default grid unless ``--n-time``)
+with the set's options added to the case's ``solve_options``, each run in its own
+subprocess (one BLAS thread unless the environment says otherwise), and prints the final
+mission time, in-sample and validated risk, whether the validated upper bound meets
+10 %, the compute time and the IPOPT iterations; then per set the mean and sd over the
+seeds. Not part of the test run (minutes per run). Under a minute:
+
+    .venv/bin/python benchmarks/solve_options.py --seeds 1 --n-time 4 --n-samples 16 --sets default,capped
 """
 
 import argparse
@@ -31,13 +41,16 @@ from concurrent.futures import ThreadPoolExecutor
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCENARIO = os.path.join(HERE, "..", "scenarios", "paper_sand_ripples.py")
-MARK = "WARM_OPTIONS_RESULT "
+MARK = "SOLVE_OPTIONS_RESULT "
 RISK = 0.10
 
-#: name -> the warm_options of SearchMission.solve
+#: name -> options added to the case's solve_options (SearchMission.solve keywords)
 SETS = {
-    "none": None,
-    "monotone": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6, "bound_frac": 1e-6},
+    "default": {},
+    "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
+                                  "bound_frac": 1e-6}},
+    "capped": {"warm_options": {"max_iter": 400}},
+    "tol1pct": {"time_tol": 0.01},
 }
 
 
@@ -49,7 +62,7 @@ def one(name, seed, n_time, n_samples, vehicles):
     case = scenario.build("1", **options)
     if case.mission.risk != RISK:
         raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
-    case.solve_options["warm_options"] = SETS[name]
+    case.solve_options.update(SETS[name])
     outcome = case.run(progress=False, log=None)
     rec = outcome_record(SCENARIO, outcome, options)
     upper = rec["risk_validated_ci95"][1] if rec["risk_validated_ci95"] else None
@@ -120,7 +133,7 @@ def main(argv=None):
     todo = [(n, s) for s in seeds for n in names]
     grid = "default grid" if args.n_time is None else f"{args.n_time} elements"
     print(f"case 1, {args.vehicles} vehicle(s), {grid}, {args.n_samples} Sobol' samples; "
-          f"warm option sets {', '.join(f'{n} = {SETS[n]}' for n in names)}; seeds "
+          f"option sets {', '.join(f'{n} = {SETS[n]}' for n in names)}; seeds "
           f"{seeds[0]}..{seeds[-1]}", flush=True)
     print(f"{'set':>9} {'seed':>4} {'status':>18} {'T s':>9} {'in-sample':>9} {'validated':>9} "
           f"{'upper':>7} {'met':>5} {'compute s':>9} {'iters':>6}", flush=True)
