@@ -115,9 +115,45 @@ def risk_sweep_figure(records, path=None):
     return fig
 
 
+def search_figure(history, rounds, requested, title="", path=None):
+    """Residual risk against mission time along a solve's mission-time search.
+
+    ``history``: the fixed-time solves, (T, minimised in-sample risk, IPOPT status,
+    iterations) as ``MissionResult.history`` lists them; ``rounds``: the passes,
+    (asked risk, T, in-sample risk, validated upper bound, ...) as
+    ``MissionResult.rounds``; ``requested``: the requested risk (a horizontal line).
+    Solves that did not converge are drawn hollow; each pass's kept plan is marked with
+    its validated upper 95 % bound."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    ok = [(t, r) for t, r, status, _ in history if math.isfinite(r) and status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")]
+    bad = [(t, r) for t, r, status, _ in history if math.isfinite(r) and (t, r) not in ok]
+    if ok:
+        ax.plot(*zip(*ok), "o", color="C0", label="fixed-time solves (in sample)")
+    if bad:
+        ax.plot(*zip(*bad), "o", mfc="none", color="C0", label="not converged")
+    for k, rd in enumerate(rounds):
+        asked, T, ins, upper = rd[:4]
+        ax.plot([T], [upper], "s", color="C3", label="kept plan: validated upper bound" if k == 0 else None)
+        ax.plot([T, T], [ins, upper], "-", color="C3", lw=1)
+        ax.annotate(f"pass {k + 1}", (T, upper), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.axhline(requested, color="k", ls="--", lw=1, label=f"requested {requested:g}")
+    ax.set_yscale("log")
+    ax.set_xlabel("mission time [s]")
+    ax.set_ylabel("residual risk")
+    ax.set_title(title or "mission-time search")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    if path:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
 def case_figures(outcome, outdir) -> dict:
-    """The paper's figure of a case (coverage, tracks, zones, risk in the title) and,
-    when the sea floor has ripples, the ripple function."""
+    """The paper's figure of a case (coverage, tracks, zones, risk in the title), the
+    risk against mission time along the solve's search (``search.png``, when it made
+    two or more fixed-time solves) and, when the sea floor has ripples, the ripple
+    function."""
     r = outcome.result
     mission = outcome.case.mission
     val = r.validation
@@ -128,6 +164,13 @@ def case_figures(outcome, outdir) -> dict:
     p = os.path.join(outdir, "coverage.png")
     coverage_figure(mission, r.track, title, seafloor=mission.seafloor, path=p)
     paths["coverage"] = p
+    history = getattr(r, "history", None) or []
+    rounds = getattr(r, "rounds", None) or []
+    if not outcome.case.evaluation_only and len(history) >= 2 and rounds:
+        p = os.path.join(outdir, "search.png")
+        search_figure(history, rounds, mission.risk,
+                      title=f"case {outcome.case.name}: mission-time search", path=p)
+        paths["search"] = p
     for j, z in enumerate(mission.seafloor.zones, start=1):
         p = os.path.join(outdir, f"ripple_{j}.png")
         ripple_figure(z, mission.heading_bounds(mission.vehicles[0]), path=p)

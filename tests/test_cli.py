@@ -261,6 +261,7 @@ def test_run_prints_the_table_and_writes_json_and_files(case2_outcome, monkeypat
     names = set(os.listdir(out))
     assert {"trajectories.csv", "samples.csv", "summary.csv", "validation_samples.csv", "result.json",
             "coverage.png", "ripple_1.png"} <= names
+    assert "search.png" not in names  # an evaluation searches no mission time
     assert json.loads((out / "result.json").read_text()) == rec
     for png in ("coverage.png", "ripple_1.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

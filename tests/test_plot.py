@@ -142,3 +142,23 @@ def test_detection_map_agrees_with_evaluate_and_sees_no_ripples_along_the_crests
     # (the L1 range of (16.5, 11.5) is 100 m) is never seen: the vehicle only closes in
     i, j = np.argmin(np.abs(Y[:, 0] - 11.5)), np.argmin(np.abs(X[0] - 16.5))
     assert (X[i, j], Y[i, j]) == (16.5, 11.5) and P[i, j] < 1e-6
+
+
+def test_search_figure_draws_the_solves_the_kept_plans_and_the_requested_risk(tmp_path):
+    history = [(2841.9, 0.0281, "Solve_Succeeded", 223), (2558.65, 0.0651, "Solve_Succeeded", 134),
+               (2254.63, 0.2245, "Maximum_Iterations_Exceeded", 1500), (2266.67, 0.0940, "Solve_Succeeded", 50)]
+    rounds = [(0.1, 2266.67, 0.0940, 0.1229, 1440, 512, 91), (0.0711, 2411.44, 0.0683, 0.0841, 121, 1024, 83)]
+    path = tmp_path / "search.png"
+    fig = plot.search_figure(history, rounds, 0.1, path=str(path))
+    assert_png(path)
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log" and ax.get_xlabel() == "mission time [s]"
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "not converged" in labels and "requested 0.1" in labels
+    assert "kept plan: validated upper bound" in labels
+    # the converged solves, in the order given; the hollow one apart
+    solid = [ln for ln in ax.lines if ln.get_label() == "fixed-time solves (in sample)"][0]
+    np.testing.assert_allclose(solid.get_xdata(), [2841.9, 2558.65, 2266.67])
+    hollow = [ln for ln in ax.lines if ln.get_label() == "not converged"][0]
+    assert hollow.get_mfc() == "none" and list(hollow.get_ydata()) == [0.2245]
+    assert [t.get_text() for t in ax.texts] == ["pass 1", "pass 2"]
