@@ -30,6 +30,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from _common import one_thread_env  # noqa: E402
 SCENARIO = os.path.join(HERE, "..", "scenarios", "paper_sand_ripples.py")
 
 
@@ -39,10 +41,7 @@ def run(case, vehicles, meet, out, grid=()):
     if not os.path.exists(path):
         cmd = [sys.executable, "-m", "infmcm.cli", "run", SCENARIO, "--case", case,
                "--vehicles", str(vehicles), "--meet", meet, "--quiet", "--json", path, *grid]
-        env = dict(os.environ)
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            env.setdefault(var, "1")
-        proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=one_thread_env())
         if not os.path.exists(path):
             tail = (proc.stderr.strip() or proc.stdout.strip()).splitlines()[-2:]
             return {"case": case, "vehicles": vehicles, "meet": meet,

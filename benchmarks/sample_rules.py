@@ -52,13 +52,14 @@ import json
 import math
 import os
 import statistics
-import subprocess
 import sys
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from _common import fmt, run_marked  # noqa: E402
 SCENARIO = os.path.join(HERE, "..", "scenarios", "paper_sand_ripples.py")
 #: the child's result line starts with this (IPOPT may print to stdout as well)
 MARK = "SAMPLE_RULES_RESULT "
@@ -106,26 +107,14 @@ def launch(rule, seed, args):
            "--n-samples", str(args.n_samples), "--vehicles", str(args.vehicles)]
     if args.n_time is not None:
         cmd += ["--n-time", str(args.n_time)]
-    env = dict(os.environ)
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        env.setdefault(var, "1")
     t0 = time.perf_counter()
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    rec, status, error = run_marked(cmd, MARK)
     wall = time.perf_counter() - t0
-    lines = [ln[len(MARK):] for ln in out.stdout.splitlines() if ln.startswith(MARK)]
-    if out.returncode != 0 or not lines:
-        tail = (out.stderr.strip() or out.stdout.strip()).splitlines()[-3:]
-        return {"rule": rule, "seed": seed, "status": f"error (exit {out.returncode})",
-                "error": " | ".join(tail), "risk_met": False, "wall_s": wall}
-    rec = json.loads(lines[-1])
+    if rec is None:
+        return {"rule": rule, "seed": seed, "status": status, "error": error,
+                "risk_met": False, "wall_s": wall}
     rec["wall_s"] = wall
     return rec
-
-
-def _f(v, fmt):
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-".rjust(int(fmt.split(".")[0].rstrip("dfs") or 0))
-    return format(v, fmt)
 
 
 RUN_HEAD = (f"{'rule':>8} {'seed':>4} {'status':>18} {'T s':>9} {'in-sample':>9} {'validated':>9} "
@@ -135,11 +124,11 @@ RUN_HEAD = (f"{'rule':>8} {'seed':>4} {'status':>18} {'T s':>9} {'in-sample':>9}
 def run_row(r):
     if "error" in r:
         return f"{r['rule']:>8} {r['seed']:>4} {r['status']:>18}  {r['error']}"
-    return (f"{r['rule']:>8} {r['seed']:>4} {r['status']:>18} {_f(r['mission_time_s'], '9.2f')} "
-            f"{_f(r['risk_in_sample'], '9.4f')} {_f(r['risk_validated'], '9.4f')} "
-            f"{_f(r['risk_validated_ci95_upper'], '7.4f')} {str(r['risk_met']):>5} "
-            f"{_f(r['first_met_round'], '5d')} {_f(r['time_to_risk_met_s'], '9.1f')} "
-            f"{_f(r['compute_time_s'], '9.1f')} {_f(r['iterations'], '6d')}")
+    return (f"{r['rule']:>8} {r['seed']:>4} {r['status']:>18} {fmt(r['mission_time_s'], '9.2f')} "
+            f"{fmt(r['risk_in_sample'], '9.4f')} {fmt(r['risk_validated'], '9.4f')} "
+            f"{fmt(r['risk_validated_ci95_upper'], '7.4f')} {str(r['risk_met']):>5} "
+            f"{fmt(r['first_met_round'], '5d')} {fmt(r['time_to_risk_met_s'], '9.1f')} "
+            f"{fmt(r['compute_time_s'], '9.1f')} {fmt(r['iterations'], '6d')}")
 
 
 def _mean_sd(values):
@@ -175,11 +164,11 @@ SUM_HEAD = (f"{'rule':>8} {'runs':>4} {'conv':>4} {'validated mean':>14} {'sd':>
 
 
 def sum_row(s):
-    return (f"{s['rule']:>8} {s['runs']:>4} {s['converged']:>4} {_f(s['risk_validated_mean'], '14.4f')} "
-            f"{_f(s['risk_validated_sd'], '8.4f')} {_f(s['risk_in_sample_mean'], '14.4f')} "
-            f"{_f(s['mission_time_mean_s'], '9.2f')} {_f(s['mission_time_sd_s'], '8.2f')} "
-            f"{str(s['risk_met']) + '/' + str(s['runs']):>7} {_f(s['median_compute_s_met'], '14.1f')} "
-            f"{_f(s.get('first_upper_mean'), '11.4f')} {_f(s.get('first_upper_sd'), '8.4f')}")
+    return (f"{s['rule']:>8} {s['runs']:>4} {s['converged']:>4} {fmt(s['risk_validated_mean'], '14.4f')} "
+            f"{fmt(s['risk_validated_sd'], '8.4f')} {fmt(s['risk_in_sample_mean'], '14.4f')} "
+            f"{fmt(s['mission_time_mean_s'], '9.2f')} {fmt(s['mission_time_sd_s'], '8.2f')} "
+            f"{str(s['risk_met']) + '/' + str(s['runs']):>7} {fmt(s['median_compute_s_met'], '14.1f')} "
+            f"{fmt(s.get('first_upper_mean'), '11.4f')} {fmt(s.get('first_upper_sd'), '8.4f')}")
 
 
 def _positive(text):

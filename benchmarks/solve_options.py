@@ -31,15 +31,15 @@ seeds. Not part of the test run (minutes per run). Under a minute:
 
 import argparse
 import json
-import math
 import os
 import statistics
-import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from _common import fmt, run_marked  # noqa: E402
 SCENARIO = os.path.join(HERE, "..", "scenarios", "paper_sand_ripples.py")
 MARK = "SOLVE_OPTIONS_RESULT "
 RISK = 0.10
@@ -78,30 +78,18 @@ def launch(name, seed, args):
            "--n-samples", str(args.n_samples), "--vehicles", str(args.vehicles)]
     if args.n_time is not None:
         cmd += ["--n-time", str(args.n_time)]
-    env = dict(os.environ)
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        env.setdefault(var, "1")
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    lines = [ln[len(MARK):] for ln in out.stdout.splitlines() if ln.startswith(MARK)]
-    if out.returncode != 0 or not lines:
-        tail = (out.stderr.strip() or out.stdout.strip()).splitlines()[-3:]
-        return {"set": name, "seed": seed, "status": f"error (exit {out.returncode})",
-                "error": " | ".join(tail), "met": False}
-    return json.loads(lines[-1])
-
-
-def _f(v, fmt):
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-".rjust(int(fmt.split(".")[0].rstrip("dfs") or 0))
-    return format(v, fmt)
+    rec, status, error = run_marked(cmd, MARK)
+    if rec is None:
+        return {"set": name, "seed": seed, "status": status, "error": error, "met": False}
+    return rec
 
 
 def row(r):
     if "error" in r:
         return f"{r['set']:>9} {r['seed']:>4} {r['status']:>18}  {r['error']}"
-    return (f"{r['set']:>9} {r['seed']:>4} {r['status']:>18} {_f(r['mission_time_s'], '9.2f')} "
-            f"{_f(r['risk_in_sample'], '9.4f')} {_f(r['risk_validated'], '9.4f')} {_f(r['upper'], '7.4f')} "
-            f"{str(r['met']):>5} {_f(r['compute_time_s'], '9.1f')} {_f(r['iterations'], '6d')}")
+    return (f"{r['set']:>9} {r['seed']:>4} {r['status']:>18} {fmt(r['mission_time_s'], '9.2f')} "
+            f"{fmt(r['risk_in_sample'], '9.4f')} {fmt(r['risk_validated'], '9.4f')} {fmt(r['upper'], '7.4f')} "
+            f"{str(r['met']):>5} {fmt(r['compute_time_s'], '9.1f')} {fmt(r['iterations'], '6d')}")
 
 
 def _stat(values):
@@ -152,8 +140,8 @@ def main(argv=None):
     for n in names:
         rs = [r for r in runs if r["set"] == n and "error" not in r]
         T, comp, its = (_stat([r[k] for r in rs]) for k in ("mission_time_s", "compute_time_s", "iterations"))
-        print(f"{n:>9} {len(rs):>4} {sum(r['met'] for r in rs):>4} {_f(T[0], '9.2f')} {_f(T[1], '7.2f')} "
-              f"{_f(comp[0], '12.1f')} {_f(its[0], '10.0f')}")
+        print(f"{n:>9} {len(rs):>4} {sum(r['met'] for r in rs):>4} {fmt(T[0], '9.2f')} {fmt(T[1], '7.2f')} "
+              f"{fmt(comp[0], '12.1f')} {fmt(its[0], '10.0f')}")
     return 0
 
 
