@@ -151,6 +151,8 @@ STRATEGIES = ("shorten", "time_search", "direct")
 STEERING = ("quasi_steady", "nomoto")
 #: starting-track patterns of :meth:`SearchMission.initial_track`
 GUESSES = ("spiral", "racetrack")
+#: How the model holds each vehicle's ripple factor Ripple_z(psi), see :class:`SearchMission`.
+RIPPLES = ("inline", "lifted")
 #: How :meth:`SearchMission.solve` makes a plan meet the risk on fresh samples.
 MEET = ("tighten", "relax", None)
 
@@ -169,11 +171,21 @@ class SearchMission:
     (a minute on the default grids) and makes the transcribed dynamics stiff (T_f / T in
     the Jacobian, near 5000); plans are validated by re-simulating the full Nomoto model
     under their rudder either way, so the lag's effect is in every validated risk.
+
+    ``ripples`` says how a rippled floor's heading factor Ripple_z(psi) enters the model.
+    'inline' (default): as an expression of the heading inside the exposure's integrand;
+    the measure kernel evaluates it once per time point (it does not depend on the
+    sample), and its inputs stay (x, y, psi) per vehicle and time point. 'lifted': one
+    variable per vehicle, zone and time point, defined by its own equation: cheaper for
+    the Pyomo forms of the measure (``measure_form="lift"`` or ``"expand"``, which
+    would repeat the sum for every sample), but each variable is one more input of the
+    kernel (5 instead of 3 per vehicle and time point with two zones; the dense Hessian
+    block grows with the square).
     """
 
     def __init__(self, area=None, vehicles=None, sensor=None, seafloor=None, risk=0.1,
                  length_unit_m=100.0, heading_bound=6 * math.pi, tf_bounds=(60.0, 36000.0),
-                 name="search-mission", steering="nomoto", guess="spiral"):
+                 name="search-mission", steering="nomoto", guess="spiral", ripples="inline"):
         self.area = area if area is not None else BoxArea()
         self.vehicles = tuple(vehicles) if vehicles is not None else (NomotoVehicle(),)
         if not self.vehicles:
@@ -210,6 +222,10 @@ class SearchMission:
         if guess not in GUESSES:
             raise ModelError(f"SearchMission guess = {guess!r}: choose one of {', '.join(map(repr, GUESSES))}")
         self.guess = guess
+        if ripples not in RIPPLES:
+            raise ModelError(f"SearchMission ripples = {ripples!r}: choose one of "
+                             f"{', '.join(map(repr, RIPPLES))}")
+        self.ripples = ripples
 
     # ------------------------------------------------------------------ the model
     def heading_bounds(self, v: NomotoVehicle):
@@ -217,7 +233,8 @@ class SearchMission:
 
     def exposure_rate(self, states, wx, wy, seafloor=None):
         """sum_v gamma_v: DSL expressions or numpy arrays alike. ``states`` is a list
-        of (x, y, psi) per vehicle; ripple factors are lifted per vehicle when given."""
+        of (x, y, psi, ripple_terms) per vehicle, ripple_terms the lifted ripple factors
+        of that vehicle, one per zone, or None to compute them from psi."""
         floor = self.seafloor if seafloor is None else seafloor
         total = 0.0
         for v, (x, y, psi, ripple_terms) in zip(self.vehicles, states):
@@ -291,7 +308,7 @@ class SearchMission:
                 m.add(f"d{name}{k}", Constraint(deriv(var, m.tau) == m.tf * f))
                 m.add(f"{name}{k}_0", Constraint(var(0.0) == val))
             ripple_terms = None
-            if self.seafloor.zones:
+            if self.seafloor.zones and self.ripples == "lifted":
                 ripple_terms = []
                 for j, z in enumerate(self.seafloor.zones, start=1):
                     rv = m.add(f"ripple{k}_{j}", InfiniteVar(
@@ -553,7 +570,7 @@ class SearchMission:
         args = dict(area=self.area, vehicles=self.vehicles, sensor=self.sensor,
                     seafloor=self.seafloor, risk=self.risk, length_unit_m=self.length_unit_m,
                     heading_bound=self.heading_bound, tf_bounds=self.tf_bounds, name=self.name,
-                    steering=self.steering, guess=self.guess)
+                    steering=self.steering, guess=self.guess, ripples=self.ripples)
         args.update(changes)
         out = SearchMission(**args)
         out.__dict__.update({k: v for k, v in self.__dict__.items() if k not in out.__dict__})
@@ -869,7 +886,7 @@ class SearchMission:
     def with_seafloor(self, seafloor) -> "SearchMission":
         out = SearchMission(self.area, self.vehicles, self.sensor, seafloor, self.risk,
                             self.length_unit_m, self.heading_bound, self.tf_bounds, self.name,
-                            self.steering, self.guess)
+                            self.steering, self.guess, self.ripples)
         return out
 
 

@@ -18,11 +18,13 @@ from pyomo.core.expr.visitor import identify_variables
 from scipy.integrate import simpson
 from scipy import stats
 
-from infmcm.dsl import InfiniteModel
+from infmcm.dsl import InfiniteModel, InfiniteVar, RandomParameter
+from infmcm.dsl.expressions import Call, walk
 from infmcm.dsl.measures import Expectation, Integral, MeasureForm
 from infmcm.errors import ModelError
 from infmcm.mcm import (BoxArea, ForwardLookingSonar, NomotoVehicle, SearchMission, SeaFloor,
                         Track, paper_seafloor)
+from infmcm.mcm.seafloor import ripple_peak, wrapped_gaussian_k_range
 from infmcm.results import Results
 from infmcm.sampling import FixedSamples, MonteCarlo
 from infmcm.status import SolveStatus
@@ -432,8 +434,8 @@ def test_build_names_the_risk_constraint_and_one_state_set_per_vehicle(capsys):
     assert "u1(tau) in [-0.523599, 0.523599]" in text
 
 
-def test_build_with_ripples_lifts_the_ripple_function(capsys):
-    m = SearchMission(vehicles=paper_fleet(2), seafloor=paper_seafloor()).build()
+def test_build_with_lifted_ripples_gives_each_vehicle_its_ripple_variable(capsys):
+    m = SearchMission(vehicles=paper_fleet(2), seafloor=paper_seafloor(), ripples="lifted").build()
     print(m)
     text = capsys.readouterr().out
     for k in (1, 2):
@@ -443,8 +445,58 @@ def test_build_with_ripples_lifts_the_ripple_function(capsys):
     assert "ripple1_2" not in text and "ripple3_1" not in text
 
 
+def test_build_with_inline_ripples_puts_the_heading_window_in_the_integrand(capsys):
+    m = SearchMission(vehicles=paper_fleet(2), seafloor=paper_seafloor()).build()
+    print(m)
+    text = capsys.readouterr().out
+    assert "ripple" not in text  # no variable, no defining equation
+    # the wrapped Gaussian's terms exp(-(psi_k - c)^2 / 2 window^2): exps of one heading alone
+    terms = {k: 0 for k in (1, 2)}
+    for n in walk(m.risk_expr):
+        if isinstance(n, Call) and n.function.name == "exp":
+            leaves = {c.name for c in walk(n) if isinstance(c, (InfiniteVar, RandomParameter))}
+            if len(leaves) == 1 and leaves <= {"psi1", "psi2"}:
+                terms[int(leaves.pop()[-1])] += 1
+    k_range = wrapped_gaussian_k_range(ripple_peak(0.75 * math.pi), 0.1, -6 * math.pi, 6 * math.pi)
+    assert terms == {1: len(k_range), 2: len(k_range)}
+    with pytest.raises(ModelError, match="ripples = 'both'.*'inline', 'lifted'"):
+        SearchMission(seafloor=paper_seafloor(), ripples="both")
+
+
+def test_inline_and_lifted_ripples_give_the_same_kernel_value_and_gradient():
+    """The two ways of holding Ripple(psi) are the same function of the plan: at the same
+    point the kernels' risks agree to rounding, and the inline kernel's gradient is the
+    lifted one's by the chain rule, dR/dpsi = dR/dpsi|lifted + dR/dripple Ripple'(psi)."""
+    grid = dict(time=Collocation(nfe=4, ncp=2), samples=MonteCarlo(40, seed=2), measure_form="kernel")
+    floor = paper_seafloor(window_rad=0.4)
+    out = {}
+    for mode in ("inline", "lifted"):
+        mission = SearchMission(vehicles=paper_fleet(1), seafloor=floor, ripples=mode)
+        tr = transcribe(mission.build("min_risk", mission_time_s=600.0), **grid)
+        ((_, blk, kern),) = tr.kernels.values()
+        u0 = np.array([v.value for v in blk.parent_block().inputs.values()])
+        out[mode] = (kern, u0, [z.name for z in kern.z])
+    (ki, ui, names_i), (kl, ul, names_l) = out["inline"], out["lifted"]
+    assert names_i == ["x1", "y1", "psi1"] and names_l == ["x1", "y1", "psi1", "ripple1_1"]
+    N = ki.N
+    zi, zl = ui.reshape(N, 3), ul.reshape(N, 4)
+    np.testing.assert_array_equal(zi, zl[:, :3])
+    zone, bounds = floor.zones[0], (-6 * math.pi, 6 * math.pi)
+    np.testing.assert_allclose(zl[:, 3], zone.ripple(zi[:, 2], bounds), rtol=1e-12)
+    Ri, gi, _ = ki.evaluate(ui)
+    Rl, gl, _ = kl.evaluate(ul)
+    assert Ri == pytest.approx(Rl, rel=1e-12)
+    h = 1e-6
+    d_ripple = (zone.ripple(zi[:, 2] + h, bounds) - zone.ripple(zi[:, 2] - h, bounds)) / (2 * h)
+    gi, gl = gi.reshape(N, 3), gl.reshape(N, 4)
+    assert np.abs(gl[:, 3] * d_ripple).max() > 0.1 * np.abs(gi[:, 2]).max()  # the chain term matters
+    np.testing.assert_allclose(gi[:, :2], gl[:, :2], rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(gi[:, 2], gl[:, 2] + gl[:, 3] * d_ripple, rtol=1e-6,
+                               atol=1e-8 * np.abs(gi).max())
+
+
 def test_transcription_on_a_tiny_grid_lifts_the_exposure_and_expands_the_risk():
-    mission = SearchMission(vehicles=paper_fleet(2), seafloor=paper_seafloor())
+    mission = SearchMission(vehicles=paper_fleet(2), seafloor=paper_seafloor(), ripples="lifted")
     model = mission.build()
     time = Collocation(nfe=3, ncp=2)
     tr = transcribe(model, time=time, samples=MonteCarlo(5))
