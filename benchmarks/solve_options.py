@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's case 1, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,monotone,capped,tol1pct] [--vehicles 1] [--n-time N] [--n-samples 512]
+        [--sets default,monotone,capped,tol1pct,early] [--vehicles 1] [--n-time N] [--n-samples 512]
         [--jobs 1] [--json OUT]
 
 Most of a case-1 solve's IPOPT iterations are spent in the re-optimisations of cut
@@ -16,7 +16,9 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``capped``: ``warm_options`` = max_iter 400 for the re-optimisations (the converging
   ones take 30-250 iterations; one that hits the cap counts as missing the risk, so the
   next cut is halved);
-- ``tol1pct``: ``time_tol`` 0.01 (stop shortening once a cut gains under 1 %, not 0.5 %).
+- ``tol1pct``: ``time_tol`` 0.01 (stop shortening once a cut gains under 1 %, not 0.5 %);
+- ``early``: ``early_stop`` 0.85 (a pass whose first plan at 85 % of the asked risk or
+  more misses 10 % on fresh samples stops there; the next meeting round starts at once).
 
 For every set and seed this runs case 1 of ``scenarios/paper_sand_ripples.py``
 (defaults: ``shorten`` with ``tighten`` rounds, the default grid unless ``--n-time``)
@@ -51,6 +53,7 @@ SETS = {
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},
     "tol1pct": {"time_tol": 0.01},
+    "early": {"early_stop": 0.85},
 }
 
 

@@ -395,7 +395,8 @@ class SearchMission:
               validation_factor=(20, 5), time_limit=None, check=False,
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
-              meet_max_samples=None, start_time_s=None, element_s=60.0, warm_options=None):
+              meet_max_samples=None, start_time_s=None, element_s=60.0, warm_options=None,
+              early_stop=None):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -452,6 +453,16 @@ class SearchMission:
         ``start_time_s``: the mission time of the first solve when there is no warm
         start (default :meth:`initial_mission_time`, from the flat-floor sweep width);
         with 'shorten', a long start time that meets the risk easily is cut down.
+
+        ``early_stop`` (with 'shorten', validation and meeting rounds left): in each pass
+        that another round may follow, the first accepted plan whose in-sample risk is
+        at least ``early_stop`` x the pass's asked risk is validated at once (as the
+        pass's validation would be, the same seed); if its upper bound misses R, the
+        pass stops there and the next round starts, instead of shortening plans that
+        the next round's lower target would lengthen again; if it meets R, the pass goes
+        on. The validation is the pass's own when it stops, so it costs nothing then
+        and one evaluation otherwise. None (default): every pass runs to the end
+        (``benchmarks/solve_options.py --sets default,early`` compares them).
         """
         if start_time_s is not None and not (isinstance(start_time_s, (int, float))
                                              and self.tf_bounds[0] <= start_time_s <= self.tf_bounds[1]):
@@ -470,6 +481,9 @@ class SearchMission:
                              "e.g. {'mu_strategy': 'monotone', 'mu_init': 1e-4}")
         if not (isinstance(element_s, (int, float)) and element_s > 0):
             raise ModelError(f"element_s = {element_s!r}: give the longest element in seconds, e.g. 60")
+        if early_stop is not None and not (isinstance(early_stop, (int, float)) and 0 < early_stop <= 1):
+            raise ModelError(f"early_stop = {early_stop!r}: give a fraction of the asked risk in (0, 1], "
+                             "e.g. 0.85, or None")
         kw = dict(element_s=float(element_s), n_time=n_time, n_samples=n_samples, seed=seed,
                   time=time, samples=samples, options=options, progress=progress,
                   validation_factor=validation_factor, time_limit=time_limit, check=check,
@@ -482,7 +496,16 @@ class SearchMission:
         max_n = 4 * rule.n if meet_max_samples is None else int(meet_max_samples)
         kw["samples"] = rule
         t0 = _time.perf_counter()
-        out = self._solve_pass(warm_start=warm_start, validate=validate, validation_seed=0, **kw)
+
+        def early(k, pass_rule, asked):
+            if not (validate and meet is not None and k < meet_rounds and early_stop is not None
+                    and strategy == "shorten"):
+                return {}
+            check, box = self._early_check(k, pass_rule, asked, seed, validation_factor, early_stop)
+            return {"early_check": check, "early": box}
+
+        first = early(0, rule, self.risk)
+        out = self._solve_pass(warm_start=warm_start, validate=validate, validation_seed=0, **first, **kw)
         out.samples = rule
         rounds = [out]
         plans = list(out.plans)
@@ -531,11 +554,13 @@ class SearchMission:
                 if log:
                     log(f"  meet ({meet}) round {k + 1}: validated upper bound "
                         f"{last.validation.ci95[1]:.4f} > {self.risk:.4f}; {what}")
+                more_early = early(k, rule, sub.risk)
                 nxt = sub._solve_pass(warm_start=last if meet == "relax" else None, plans=plans,
-                                      validate=False, validation_seed=k, **kw)
+                                      validate=False, validation_seed=k, **more_early, **kw)
                 nxt.samples = rule
                 if nxt.results.success:
-                    nxt = self._revalidate(nxt, rule, rule.n, seed, validation_factor, k)
+                    nxt = self._revalidate(nxt, rule, rule.n, seed, validation_factor, k,
+                                           more_early.get("early"))
                 nxt.planned_on, nxt.mission = sub, self
                 plans += nxt.plans
                 rounds.append(nxt)
@@ -557,14 +582,37 @@ class SearchMission:
         out.seconds["solve_total"] = _time.perf_counter() - t0
         return out
 
-    def _revalidate(self, res, samples, n_samples, seed, validation_factor, k):
+    def _revalidate(self, res, samples, n_samples, seed, validation_factor, k, early=None):
         """``res`` (planned on a copy of this mission) as a result of this mission,
-        validated on this mission's area and floor with the validation seed of round k."""
-        n = (samples.n if samples is not None else n_samples)
-        res.validation = self.evaluate(res.track, n_samples=validation_factor[0] * n,
-                                       n_time=validation_factor[1] * len(res.track.times_s),
-                                       seed=seed + 10_000_019 + 7919 * k)
+        validated on this mission's area and floor with the validation seed of round k
+        (or the validation ``early`` already holds for the same solve's results)."""
+        if early and early.get("results") is res.results:
+            res.validation = early["validation"]
+            return res
+        res.validation = self._validation(res.track, samples.n if samples is not None else n_samples,
+                                          seed, validation_factor, k)
         return res
+
+    def _validation(self, track, n, seed, validation_factor, k):
+        """The validation of round k of a plan optimised on n samples."""
+        return self.evaluate(track, n_samples=validation_factor[0] * n,
+                             n_time=validation_factor[1] * len(track.times_s),
+                             seed=seed + 10_000_019 + 7919 * k)
+
+    def _early_check(self, k, rule, asked, seed, validation_factor, early_at):
+        """The early check of round k (see :meth:`_shorten`): validate the first
+        accepted plan whose in-sample risk is at least ``early_at`` x the asked risk, as
+        round k's validation would; the evaluation lands in the returned dict."""
+        box = {}
+
+        def check(track, R, results):
+            if not R >= early_at * asked:
+                return None
+            ev = self._validation(track, rule.n, seed, validation_factor, k)
+            box.update(results=results, validation=ev)
+            return ev, bool(ev.ci95[1] <= self.risk)
+
+        return check, box
 
     def _copy(self, **changes):
         args = dict(area=self.area, vehicles=self.vehicles, sensor=self.sensor,
@@ -581,8 +629,10 @@ class SearchMission:
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
-                    warm_options=None):
-        """One pass of :meth:`solve` (no meeting rounds)."""
+                    warm_options=None, early_check=None, early=None):
+        """One pass of :meth:`solve` (no meeting rounds). ``early_check``: see
+        :meth:`_shorten`; ``early`` the dict it fills ('results', 'validation'), so that
+        the pass's validation is not computed twice."""
         first_tf = self.initial_mission_time() if start_time_s is None else float(start_time_s)
         grid_for = None
         if time is None and n_time is None:
@@ -612,7 +662,8 @@ class SearchMission:
             met = res.success
         elif strategy == "shorten":
             chosen, met, found = self._shorten(kw, samples, warm_start, ws, risk_band, time_tol,
-                                               max_steps, history, log, time, plans, first_tf)
+                                               max_steps, history, log, time, plans, first_tf,
+                                               early_check)
         else:
             tf = first_tf
             if isinstance(warm_start, MissionResult):
@@ -650,11 +701,11 @@ class SearchMission:
         out.converged = bool(met) and res.success
         out.plans = found if strategy == "shorten" else []
         if validate:
-            out = self._revalidate(out, samples, n_samples, seed, validation_factor, validation_seed)
+            out = self._revalidate(out, samples, n_samples, seed, validation_factor, validation_seed, early)
         return out
 
     def _shorten(self, kw, samples, warm_start, ws, risk_band, time_tol, max_steps,
-                 history, log, time, plans=(), first_tf=None):
+                 history, log, time, plans=(), first_tf=None, early_check=None):
         """Strategy 'shorten': solve min risk at a mission time T whose plan meets the
         requested risk R; cut that plan where its in-sample risk reaches (1 - band/2) R,
         which is a plan for the shorter time with the same dynamics up to the cut;
@@ -709,6 +760,16 @@ class SearchMission:
             chosen = (model, res)
             best_track, best_tf = self.track_from(res, model, time), tf
             found.append((tf, best_track))
+            got = early_check(best_track, R, res) if early_check is not None else None
+            if got is not None:
+                early_check = None  # asked until it first answers
+                ev, met_fresh = got
+                if not met_fresh:
+                    if log:
+                        log(f"  shorten: T = {tf:.2f} s validated at {ev.ci95[1]:.4f} (upper bound) "
+                            f"above the requested risk; a meeting round follows, stopping here")
+                    settled = True
+                    break
             cut = self.cut_time(best_track, target, pts)
             if cut >= tf * (1.0 - time_tol):
                 settled = True

@@ -2,6 +2,7 @@
 'shorten' search on a small mission, and the quasi-steady steering model."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -264,3 +265,44 @@ def test_warm_options_reach_the_solves_that_start_from_a_plan():
     assert r.mission_time_s == hist[0][0]  # the capped re-optimisations did not converge
     with pytest.raises(ModelError, match="warm_options"):
         mission.solve(warm_options=["mu_init", 1e-4])
+
+
+@pytest.mark.parametrize("early_stop", [0.01, None])
+def test_a_pass_whose_plan_misses_on_fresh_samples_stops_early(monkeypatch, early_stop):
+    """With a meeting round to come, the first accepted plan of a pass (in-sample risk at
+    least early_stop x R) is validated at once; missing R there (made so: every
+    validation is shifted up by 0.3) ends the pass at that plan, and that validation is
+    the pass's own (no second evaluation of the same plan). Without early_stop the pass
+    shortens on."""
+    import dataclasses
+
+    mission = small_mission()
+    original = SearchMission._validation
+    calls = []
+
+    def shifted(self, track, *a):
+        v = original(self, track, *a)
+        calls.append(track.mission_time_s)
+        return dataclasses.replace(v, ci95=(v.ci95[0] + 0.3, v.ci95[1] + 0.3))
+
+    monkeypatch.setattr(SearchMission, "_validation", shifted)
+    lines = []
+    r = mission.solve(n_time=8, n_samples=32, progress=False, max_steps=4, measure_form="kernel",
+                      options={"max_iter": 400}, meet="tighten", meet_rounds=1, log=lines.append,
+                      early_stop=early_stop)
+    stops = [ln for ln in lines if "a meeting round follows, stopping here" in ln]
+    first_pass = lines[:next(i for i, ln in enumerate(lines) if "meet (tighten) round 2" in ln)]
+    steps = [ln for ln in first_pass if "shorten step" in ln]
+    assert len(r.rounds) == 2 and r.rounds[0][3] > mission.risk + 0.25
+    if early_stop:
+        assert len(stops) == 1 and stops[0] in first_pass
+        assert f"T = {r.rounds[0][1]:.2f} s validated" in stops[0]
+        # the first pass's plan was validated once (early), not again at the pass's end
+        assert calls.count(r.rounds[0][1]) == 1
+        # it stopped at the first plan meeting R in sample: every step before it missed R
+        risks = [float(re.search(r"minimised risk ([0-9.]+)", ln).group(1)) for ln in steps]
+        assert risks[-1] <= mission.risk and all(x > mission.risk for x in risks[:-1])
+    else:
+        assert not stops and len(steps) > 1
+    with pytest.raises(ModelError, match="early_stop = 2"):
+        mission.solve(early_stop=2)
