@@ -10,6 +10,7 @@ import math
 import os
 
 import matplotlib.pyplot as plt
+from matplotlib import patheffects
 import numpy as np
 
 
@@ -56,9 +57,11 @@ def coverage_figure(mission, track, title, seafloor=None, path=None, n=120):
         poly = np.asarray(region_outline(), dtype=float)
         ax.plot(*np.vstack([poly, poly[:1]]).T, color=ZONE_COLOURS[j % len(ZONE_COLOURS)], lw=1.5,
                 ls="--", label=f"ripples, crests {getattr(z, 'crest_angle_deg', float('nan')):.0f} deg")
+    halo = [patheffects.withStroke(linewidth=2.6, foreground="white")]  # readable on any shade
     for k, st in enumerate(fine.states):
         colour = TRACK_COLOURS[k % len(TRACK_COLOURS)]
-        ax.plot(st["x"], st["y"], color=colour, lw=1.0)
+        ax.plot(st["x"], st["y"], color=colour, lw=1.0, path_effects=halo,
+                label=f"vehicle {k + 1}" if len(fine.states) > 1 else None)
         ax.plot(st["x"][0], st["y"][0], "o", color="lime", ms=5)
         ax.plot(st["x"][-1], st["y"][-1], "s", color=colour, ms=4)
     ax.set_aspect("equal")
