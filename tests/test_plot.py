@@ -62,32 +62,6 @@ def test_coverage_figure_on_the_flat_floor_has_no_zone_legend(tmp_path):
         matplotlib.pyplot.close(fig)
 
 
-def test_coverage_figure_names_each_vehicle_of_a_fleet(tmp_path):
-    """Three vehicles: each track in the legend as 'vehicle k' after the zones, drawn
-    with a white halo so that it reads on any shade of the coverage map."""
-    starts, headings = ((6.0, 8.0), (8.0, 12.0), (10.0, 16.0)), (0.0, 30.0, 60.0)
-    vehicles, states = [], []
-    t = np.linspace(0.0, 400.0, 41)
-    for (x0, y0), hd in zip(starts, headings):
-        h = math.radians(hd)
-        vehicles.append(NomotoVehicle(x0=x0, y0=y0, heading0=h))
-        states.append({"x": x0 + V * t * math.cos(h), "y": y0 + V * t * math.sin(h),
-                       "psi": np.full(t.size, h), "r": np.zeros(t.size), "u": np.zeros(t.size)})
-    mission = SearchMission(vehicles=vehicles, seafloor=paper_seafloor())
-    fig = plot.coverage_figure(mission, Track(t, states, 400.0), "three", n=30)
-    try:
-        ax = fig.axes[0]
-        labels = [tx.get_text() for tx in ax.get_legend().get_texts()]
-        assert labels == ["ripples, crests 135 deg", "vehicle 1", "vehicle 2", "vehicle 3"]
-        tracks = [ln for ln in ax.lines if ln.get_label().startswith("vehicle")]
-        assert len({ln.get_color() for ln in tracks}) == 3
-        for ln, (x0, y0) in zip(tracks, starts):
-            assert tuple(ln.get_xydata()[0]) == pytest.approx((x0, y0))
-            assert ln.get_path_effects()  # the halo
-    finally:
-        matplotlib.pyplot.close(fig)
-
-
 def test_ripple_figure_writes_a_png_and_peaks_across_the_crests(tmp_path):
     zone = paper_seafloor().zones[0]
     path = tmp_path / "ripple.png"

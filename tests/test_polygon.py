@@ -466,7 +466,11 @@ def test_coverage_figure_draws_the_polygon_the_zones_and_every_track(tmp_path):
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     ax = fig.axes[0]
     labels = [x.get_text() for x in ax.get_legend().get_texts()]
-    assert labels == ["ripples, crests 135 deg", "ripples, crests 60 deg"]
+    assert labels == ["ripples, crests 135 deg", "ripples, crests 60 deg",
+                      "vehicle 1", "vehicle 2", "vehicle 3"]
+    named = [ln for ln in ax.lines if ln.get_label().startswith("vehicle")]
+    assert len({ln.get_color() for ln in named}) == 3
+    assert all(ln.get_path_effects() for ln in named)  # a white halo: readable on any shade
     drawn = [ln.get_xydata() for ln in ax.lines]
     closed = lambda poly: np.vstack([poly, poly[:1]])
     for poly in [np.asarray(QUAD, float)] + [z.region.outline() for z in floor.zones]:
