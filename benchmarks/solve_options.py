@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's case 1, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,monotone,capped,tol1pct,early] [--vehicles 1] [--n-time N] [--n-samples 512]
+        [--sets default,monotone,capped,tol1pct,early,push] [--vehicles 1] [--n-time N] [--n-samples 512]
         [--jobs 1] [--json OUT]
 
 Most of a case-1 solve's IPOPT iterations are spent in the re-optimisations of cut
@@ -18,7 +18,11 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   next cut is halved);
 - ``tol1pct``: ``time_tol`` 0.01 (stop shortening once a cut gains under 1 %, not 0.5 %);
 - ``early``: ``early_stop`` 0.85 (a pass whose first plan at 85 % of the asked risk or
-  more misses 10 % on fresh samples stops there; the next meeting round starts at once).
+  more misses 10 % on fresh samples stops there; the next meeting round starts at once);
+- ``push``: ``warm_options`` = bound pushes of 1e-8 for the solves that start from a
+  plan (IPOPT's default 1e-2 moves the start into the interior: re-solving a converged
+  plan at its own time took 223 iterations to another local optimum with the default,
+  4 with 1e-8; the barrier parameter's start made no difference there).
 
 For every set and seed this runs case 1 of ``scenarios/paper_sand_ripples.py``
 (defaults: ``shorten`` with ``tighten`` rounds, the default grid unless ``--n-time``)
@@ -54,6 +58,7 @@ SETS = {
     "capped": {"warm_options": {"max_iter": 400}},
     "tol1pct": {"time_tol": 0.01},
     "early": {"early_stop": 0.85},
+    "push": {"warm_options": {"bound_push": 1e-8, "bound_frac": 1e-8}},
 }
 
 
