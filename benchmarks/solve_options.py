@@ -20,9 +20,8 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``early``: ``early_stop`` 0.85 (a pass whose first plan at 85 % of the asked risk or
   more misses 10 % on fresh samples stops there; the next meeting round starts at once);
 - ``push``: ``warm_options`` = bound pushes of 1e-8 for the solves that start from a
-  plan (IPOPT's default 1e-2 moves the start into the interior: re-solving a converged
-  plan at its own time took 223 iterations to another local optimum with the default,
-  4 with 1e-8; the barrier parameter's start made no difference there).
+  plan (IPOPT's default 1e-2 moves the start into the interior; see
+  ``benchmarks/warm_restart.py``).
 
 For every set and seed this runs case 1 of ``scenarios/paper_sand_ripples.py``
 (defaults: ``shorten`` with ``tighten`` rounds, the default grid unless ``--n-time``)

@@ -1,0 +1,57 @@
+"""How far IPOPT's barrier start moves a warm start: re-solve a converged plan at its own time.
+
+    .venv/bin/python benchmarks/warm_restart.py [--time 2841.9] [--n-samples 512]
+        [--pushes 1e-2,1e-8]
+
+Solves the paper's case-1 fixed-time risk minimisation (one vehicle, flat floor, the
+default grid for that time: max(40, ceil(T / 60 s)) Radau elements, scrambled Sobol'
+samples, seed 0) from the spiral, then solves the same problem again starting from the
+converged plan, once per bound push (IPOPT's ``bound_push`` and ``bound_frac``; 1e-2 is
+IPOPT's default). A start that IPOPT keeps converges in a few iterations to the same
+risk; one it moves into the interior of the bounds can wander to another local optimum.
+Prints the iterations and the minimised risk of each. Not part of the test run (about a
+minute).
+"""
+
+import argparse
+import math
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "scenarios"))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--time", type=float, default=2841.9, help="mission time, seconds")
+    ap.add_argument("--n-samples", type=int, default=512)
+    ap.add_argument("--pushes", default="1e-2,1e-8")
+    a = ap.parse_args()
+    import paper_sand_ripples as paper
+
+    from infmcm.sampling import rule_named
+    from infmcm.transcribe.options import Collocation
+
+    mission = paper.build("1").stages[0]
+    rule = rule_named("sobol", a.n_samples, seed=0)
+    grid = Collocation(nfe=max(40, math.ceil(a.time / 60.0 - 1e-9)), ncp=2)
+    base = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
+
+    def solve(guess, extra):
+        model = mission.build("min_risk", mission_time_s=a.time, guess=guess)
+        res = model.solve(time=grid, samples=rule, options={**base, **extra}, progress=False, check=False)
+        return res, model, mission._risk_of(res, model)
+
+    res, model, risk = solve(None, {})
+    print(f"from the spiral: T = {a.time:.2f} s, {grid.nfe} elements, {res.iterations} iterations, "
+          f"risk {risk:.6f} ({res.ipopt_status})")
+    plan = mission.track_from(res, model, grid)
+    print(f"{'bound push':>10} {'iterations':>10} {'risk':>10}  status")
+    for push in (float(p) for p in a.pushes.split(",")):
+        r, m, R = solve(plan, {"bound_push": push, "bound_frac": push})
+        print(f"{push:10.0e} {r.iterations:10d} {R:10.6f}  {r.ipopt_status}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
