@@ -26,8 +26,13 @@ def run_marked(cmd, mark):
     return json.loads(lines[-1]), None, None
 
 
+def width(spec):
+    """The field width of a format spec such as '9.2f' or '14s' (0 if none)."""
+    return int(spec.split(".")[0].rstrip("dfs") or 0)
+
+
 def fmt(v, spec):
     """``format(v, spec)``, or a dash as wide as the spec for None and non-finite values."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-".rjust(int(spec.split(".")[0].rstrip("dfs") or 0))
+        return "-".rjust(width(spec))
     return format(v, spec)

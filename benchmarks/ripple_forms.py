@@ -16,14 +16,13 @@ vehicles, two zones), ``paper`` the paper's case 3 (one vehicle, one zone; ``--v
 """
 
 import argparse
-import math
 import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(HERE, "..", "scenarios"))
-from _common import fmt  # noqa: E402
+from _common import fmt, width  # noqa: E402
 
 
 def mission_of(name, vehicles):
@@ -43,18 +42,19 @@ def mission_of(name, vehicles):
 
 def row(name, form, vehicles, max_iter, n_samples):
     import infmcm as im
+    from infmcm.mcm.mission import default_grid
     from infmcm.transcribe import kernels
 
     mission, T = mission_of(name, vehicles)
     mission.ripples = form
-    nfe = max(40, int(math.ceil(T / 60.0 - 1e-9)))
+    grid = default_grid(T)
     model = mission.build("min_risk", mission_time_s=T)
-    res = model.solve(time=im.Collocation(nfe=nfe, ncp=2), samples=im.Sobol(n_samples, seed=0),
+    res = model.solve(time=grid, samples=im.Sobol(n_samples, seed=0),
                       measure_form="kernel", options={"max_iter": max_iter, "mu_strategy": "adaptive"},
                       progress=False, check=False)
     _, z, _ = kernels.match(model.risk_expr)
     it = max(res.iterations, 1)
-    return {"scenario": name, "form": form, "N": 2 * nfe + 1, "V": len(mission.vehicles),
+    return {"scenario": name, "form": form, "N": 2 * grid.nfe + 1, "V": len(mission.vehicles),
             "zones": len(mission.seafloor.zones), "inputs": len(z), "T_s": T,
             "build_s": res.seconds["transcribe"], "iterations": res.iterations,
             "s_per_iter": res.seconds["ipopt_iterations"] / it, "risk": mission._risk_of(res, model),
@@ -72,7 +72,7 @@ def main():
     cols = (("scenario", "14s"), ("form", "7s"), ("N", "4d"), ("V", "2d"), ("zones", "5d"),
             ("inputs", "6d"), ("T_s", "9.2f"), ("build_s", "8.2f"), ("iterations", "10d"),
             ("s_per_iter", "10.3f"), ("risk", "8.4f"), ("status", "s"))
-    print(" ".join(format(c, s.split(".")[0].rstrip("dfs") or "") for c, s in cols))
+    print(" ".join(c.ljust(width(s)) for c, s in cols))
     for name in a.scenarios.split(","):
         for form in a.forms.split(","):
             r = row(name, form, a.vehicles, a.max_iter, a.n_samples)

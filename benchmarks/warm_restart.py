@@ -14,7 +14,6 @@ minute).
 """
 
 import argparse
-import math
 import os
 import sys
 
@@ -31,11 +30,11 @@ def main():
     import paper_sand_ripples as paper
 
     from infmcm.sampling import rule_named
-    from infmcm.transcribe.options import Collocation
+    from infmcm.mcm.mission import default_grid
 
     mission = paper.build("1").stages[0]
     rule = rule_named("sobol", a.n_samples, seed=0)
-    grid = Collocation(nfe=max(40, math.ceil(a.time / 60.0 - 1e-9)), ncp=2)
+    grid = default_grid(a.time)
     base = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
 
     def solve(guess, extra):

@@ -157,6 +157,17 @@ RIPPLES = ("inline", "lifted")
 MEET = ("tighten", "relax", None)
 
 
+#: The default time grid's fewest elements, whatever the mission time.
+MIN_ELEMENTS = 40
+
+
+def default_grid(mission_time_s: float, element_s: float = 60.0) -> Collocation:
+    """The default time grid of a fixed-time solve: Radau collocation with 2 points per
+    element, max(MIN_ELEMENTS, ceil(T / element_s)) elements, so that none is longer than
+    ``element_s`` seconds."""
+    return Collocation(nfe=max(MIN_ELEMENTS, int(math.ceil(mission_time_s / element_s - 1e-9))), ncp=2)
+
+
 class SearchMission:
     """A search mission: area, vehicles, sensor, sea floor, requested residual risk.
 
@@ -636,8 +647,8 @@ class SearchMission:
         first_tf = self.initial_mission_time() if start_time_s is None else float(start_time_s)
         grid_for = None
         if time is None and n_time is None:
-            def grid_for(tf):  # elements no longer than element_s seconds, at least 40
-                return Collocation(nfe=max(40, int(math.ceil(tf / element_s - 1e-9))), ncp=2)
+            def grid_for(tf):
+                return default_grid(tf, element_s)
             time = grid_for(first_tf)
         elif time is None:
             time = Collocation(nfe=n_time, ncp=2)
@@ -945,10 +956,7 @@ class SearchMission:
                           f"{len(rules)} x {rule.describe()}")
 
     def with_seafloor(self, seafloor) -> "SearchMission":
-        out = SearchMission(self.area, self.vehicles, self.sensor, seafloor, self.risk,
-                            self.length_unit_m, self.heading_bound, self.tf_bounds, self.name,
-                            self.steering, self.guess, self.ripples)
-        return out
+        return self._copy(seafloor=seafloor)
 
 
-__all__ = ["BoxArea", "Evaluation", "MissionResult", "SearchMission", "Track"]
+__all__ = ["BoxArea", "Evaluation", "MissionResult", "SearchMission", "Track", "default_grid"]

@@ -411,6 +411,9 @@ def test_mission_defaults_and_with_seafloor():
     assert p.seafloor.zones and not m.seafloor.zones
     assert (p.area, p.vehicles, p.sensor, p.risk, p.tf_bounds, p.name) == (
         m.area, m.vehicles, m.sensor, m.risk, m.tf_bounds, m.name)
+    lifted = SearchMission(steering="quasi_steady", guess="racetrack", ripples="lifted")
+    q = lifted.with_seafloor(paper_seafloor())
+    assert (q.steering, q.guess, q.ripples) == ("quasi_steady", "racetrack", "lifted")
 
 
 # ---------------------------------------------------------------------- the model
