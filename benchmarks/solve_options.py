@@ -1,8 +1,8 @@
-"""Options of SearchMission.solve that trade compute for mission time, on the paper's case 1, over seeds.
+"""Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,monotone,capped,tol1pct,early,push] [--vehicles 1] [--n-time N] [--n-samples 512]
-        [--jobs 1] [--json OUT]
+        [--sets default,monotone,capped,tol1pct,early,push,theta1,theta01] [--case 1] [--vehicles 1]
+        [--n-time N] [--n-samples 512] [--jobs 1] [--json OUT]
 
 Most of a case-1 solve's IPOPT iterations are spent in the re-optimisations of cut
 plans (``strategy="shorten"``), each of which starts from a plan that already meets the
@@ -21,9 +21,16 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   more misses 10 % on fresh samples stops there; the next meeting round starts at once);
 - ``push``: ``warm_options`` = bound pushes of 1e-8 for the solves that start from a
   plan (IPOPT's default 1e-2 moves the start into the interior; see
-  ``benchmarks/warm_restart.py``).
+  ``benchmarks/warm_restart.py``);
+- ``theta1``, ``theta01``: ``warm_options`` = ``theta_max_fact`` 1.0 or 0.1 for the
+  solves that start from a plan (the continuation's stages too): IPOPT's filter line
+  search accepts no trial point whose constraint violation exceeds theta_max_fact x
+  max(1, the start's), default 1e4; some re-optimisations of cut plans stepped to
+  dynamics violations of 10 to 600 and spent hundreds of iterations restoring them at a
+  worse risk.
 
-For every set and seed this runs case 1 of ``scenarios/paper_sand_ripples.py``
+For every set and seed this runs case ``--case`` (1, or 3: the continuation over the
+ripple window) of ``scenarios/paper_sand_ripples.py``
 (defaults: ``shorten`` with ``tighten`` rounds, the default grid unless ``--n-time``)
 with the set's options added to the case's ``solve_options``, each run in its own
 subprocess (one BLAS thread unless the environment says otherwise), and prints the final
@@ -58,15 +65,17 @@ SETS = {
     "tol1pct": {"time_tol": 0.01},
     "early": {"early_stop": 0.85},
     "push": {"warm_options": {"bound_push": 1e-8, "bound_frac": 1e-8}},
+    "theta1": {"warm_options": {"theta_max_fact": 1.0}},
+    "theta01": {"warm_options": {"theta_max_fact": 0.1}},
 }
 
 
-def one(name, seed, n_time, n_samples, vehicles):
+def one(name, seed, n_time, n_samples, vehicles, case_name="1"):
     from infmcm.cli import load_scenario, outcome_record
 
     scenario = load_scenario(SCENARIO)
     options = dict(vehicles=vehicles, n_time=n_time, n_samples=n_samples, seed=seed)
-    case = scenario.build("1", **options)
+    case = scenario.build(case_name, **options)
     if case.mission.risk != RISK:
         raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
     case.solve_options.update(SETS[name])
@@ -82,7 +91,8 @@ def one(name, seed, n_time, n_samples, vehicles):
 
 def launch(name, seed, args):
     cmd = [sys.executable, os.path.abspath(__file__), "--one", name, str(seed),
-           "--n-samples", str(args.n_samples), "--vehicles", str(args.vehicles)]
+           "--n-samples", str(args.n_samples), "--vehicles", str(args.vehicles),
+           "--case", args.case]
     if args.n_time is not None:
         cmd += ["--n-time", str(args.n_time)]
     rec, status, error = run_marked(cmd, MARK)
@@ -109,6 +119,7 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--sets", default=",".join(SETS), help=f"comma-separated, of {', '.join(SETS)}")
+    ap.add_argument("--case", default="1", choices=("1", "3"))
     ap.add_argument("--vehicles", type=int, default=1)
     ap.add_argument("--n-time", type=int, default=None)
     ap.add_argument("--n-samples", type=int, default=512)
@@ -117,7 +128,7 @@ def main(argv=None):
     ap.add_argument("--one", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one:
-        rec = one(args.one[0], int(args.one[1]), args.n_time, args.n_samples, args.vehicles)
+        rec = one(args.one[0], int(args.one[1]), args.n_time, args.n_samples, args.vehicles, args.case)
         print(MARK + json.dumps(rec), flush=True)
         return 0
     names = [s.strip() for s in args.sets.split(",") if s.strip()]
@@ -127,7 +138,7 @@ def main(argv=None):
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     todo = [(n, s) for s in seeds for n in names]
     grid = "default grid" if args.n_time is None else f"{args.n_time} elements"
-    print(f"case 1, {args.vehicles} vehicle(s), {grid}, {args.n_samples} Sobol' samples; "
+    print(f"case {args.case}, {args.vehicles} vehicle(s), {grid}, {args.n_samples} Sobol' samples; "
           f"option sets {', '.join(f'{n} = {SETS[n]}' for n in names)}; seeds "
           f"{seeds[0]}..{seeds[-1]}", flush=True)
     print(f"{'set':>9} {'seed':>4} {'status':>18} {'T s':>9} {'in-sample':>9} {'validated':>9} "

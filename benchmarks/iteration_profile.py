@@ -1,0 +1,115 @@
+"""Where an IPOPT iteration's time goes on a mission solve: IPOPT's own timing statistics per iteration.
+
+    .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
+
+Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
+solve's mission time (``SearchMission.initial_mission_time``) on the default time grid,
+from the spiral, runs IPOPT for ``--iterations`` iterations (the solve's default options
+otherwise) with ``print_timing_statistics`` in a subprocess, and prints IPOPT's problem
+size and its timing entries in milliseconds per iteration: the function evaluations
+(the measure kernel's grey box is evaluated in the "equality constraint Jacobian" call,
+which asks for its gradient first, and its Hessian in "Lagrangian Hessian") against the
+linear algebra (``PDSystemSolverTotal``: MUMPS on the KKT system). Then it times the
+kernel's own ``evaluate`` (value, gradient, structured Hessian) at the start point.
+Set ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` for one BLAS thread. Not part of the
+test run (about 10 s).
+"""
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "scenarios"))
+
+#: IPOPT timing entries printed, in this order (name as IPOPT prints it, indent)
+ENTRIES = [("OverallAlgorithm", 0), ("Function Evaluations", 0), ("Equality constraints", 1),
+           ("Equality constraint Jacobian", 1), ("Lagrangian Hessian", 1),
+           ("Objective function", 1), ("PDSystemSolverTotal", 0),
+           ("LinearSystemBackSolve", 1), ("UpdateBarrierParameter", 0),
+           ("ComputeAcceptableTrialPoint", 0), ("CheckConvergence", 0)]
+SIZES = ["Total number of variables", "Total number of equality constraints",
+         "Number of nonzeros in equality constraint Jacobian",
+         "Number of nonzeros in Lagrangian Hessian"]
+
+
+def one(vehicles, n_samples, iterations):
+    import paper_sand_ripples as paper
+
+    from infmcm.mcm.mission import default_grid
+    from infmcm.sampling import Sobol
+
+    mission = paper.mission(vehicles)
+    tf = mission.initial_mission_time()
+    model = mission.build("min_risk", mission_time_s=tf)
+    grid = default_grid(tf)
+    samples = Sobol(n_samples, seed=0)
+    res = model.solve(time=grid, samples=samples, progress=False, check=False, tee=True,
+                      options={"max_iter": iterations, "mu_strategy": "adaptive", "tol": 1e-6,
+                               "print_timing_statistics": "yes", "print_level": 5})
+    print(f"PROFILE_RESULT iterations={res.iterations} mission_time_s={tf:.2f}", flush=True)
+    # the kernel alone at the start values
+    from infmcm.transcribe.pyomo_model import transcribe
+
+    tr = transcribe(model, time=grid, samples=samples)
+    (_, out, kernel), = tr.kernels.values()
+    u = out.parent_block().get_external_model()._u.copy()
+    times = []
+    for r in range(7):
+        kernel._u = None
+        t0 = time.perf_counter()
+        kernel.evaluate(u + 1e-9 * (r + 1))
+        times.append(time.perf_counter() - t0)
+    print(f"PROFILE_KERNEL N={kernel.N} M={len(kernel.p)} inputs={kernel.n} "
+          f"evaluate_ms={1e3 * min(times):.1f}", flush=True)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--vehicles", type=int, default=1)
+    ap.add_argument("--n-samples", type=int, default=512)
+    ap.add_argument("--iterations", type=int, default=60)
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:
+        ap.error("--iterations, --n-samples and --vehicles must be positive")
+    if args.one:
+        one(args.vehicles, args.n_samples, args.iterations)
+        return 0
+    cmd = [sys.executable, os.path.abspath(__file__), "--one", "--vehicles", str(args.vehicles),
+           "--n-samples", str(args.n_samples), "--iterations", str(args.iterations)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    text = proc.stdout
+    got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+)", text)
+    if proc.returncode != 0 or got is None:
+        sys.stderr.write(text[-3000:] + proc.stderr[-3000:])
+        raise SystemExit(f"the profiled solve failed (exit {proc.returncode})")
+    its = int(got.group(1))
+    print(f"case 1, {args.vehicles} vehicle(s), fixed time {got.group(2)} s from the spiral, "
+          f"default grid, {args.n_samples} Sobol' samples, {its} IPOPT iterations")
+    for name in SIZES:
+        m = re.search(re.escape(name) + r"\.*:\s+(\d+)", text)
+        print(f"  {name}: {m.group(1) if m else '?'}")
+    stats = text.split("Timing Statistics:", 1)[-1]
+    print(f"{'IPOPT entry':<34} {'CPU s':>8} {'ms / iteration':>15}")
+    for name, indent in ENTRIES:
+        m = re.search(r"^\s*" + re.escape(name) + r"\.*:\s+([\d.]+)", stats, flags=re.M)
+        if m is None:
+            print(f"{'  ' * indent + name:<34} {'?':>8}")
+            continue
+        s = float(m.group(1))
+        print(f"{'  ' * indent + name:<34} {s:>8.3f} {1e3 * s / its:>15.1f}")
+    print("(IPOPT's entries overlap: UpdateBarrierParameter and CheckConvergence hold linear solves "
+          "and evaluations counted above)")
+    k = re.search(r"PROFILE_KERNEL N=(\d+) M=(\d+) inputs=(\d+) evaluate_ms=([\d.]+)", text)
+    if k:
+        print(f"kernel evaluate alone ({k.group(1)} time points x {k.group(2)} samples, "
+              f"{k.group(3)} inputs): {k.group(4)} ms (best of 7)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
