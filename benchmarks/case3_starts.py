@@ -21,6 +21,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 import paper_sand_ripples as paper  # noqa: E402
 
 from infmcm.mcm import paper_seafloor  # noqa: E402
+from infmcm.mcm.mission import IPOPT_OPTIONS  # noqa: E402
 from infmcm.sampling import Sobol  # noqa: E402
 from infmcm.transcribe.options import Collocation  # noqa: E402
 
@@ -35,7 +36,6 @@ def main():
     ap.add_argument("--n-samples", type=int, default=512)
     args = ap.parse_args()
     grid = Collocation(nfe=args.n_time, ncp=2)
-    opts = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
     print(f"{args.vehicles} vehicle(s), T = {args.time} s, from the {args.guess}, "
           f"{args.n_time} elements x 2, {args.n_samples} Sobol' samples")
     print(f"{'window rad':>10} {'status':<28} {'iters':>6} {'risk':>8} {'s':>7}")
@@ -45,7 +45,7 @@ def main():
         guess = track if track is not None else m.initial_track(400, args.time, pattern=args.guess)
         model = m.build("min_risk", mission_time_s=args.time, guess=guess)
         t0 = time.perf_counter()
-        res = model.solve(time=grid, samples=Sobol(args.n_samples, seed=0), options=opts,
+        res = model.solve(time=grid, samples=Sobol(args.n_samples, seed=0), options=IPOPT_OPTIONS,
                           progress=False, check=False)
         track = m.track_from(res, model, grid)
         print(f"{w:>10} {res.ipopt_status:<28} {res.iterations:>6} {m._risk_of(res, model):>8.4f} "

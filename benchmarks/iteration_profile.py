@@ -39,7 +39,7 @@ SIZES = ["Total number of variables", "Total number of equality constraints",
 def one(vehicles, n_samples, iterations):
     import paper_sand_ripples as paper
 
-    from infmcm.mcm.mission import default_grid
+    from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
     from infmcm.sampling import Sobol
 
     mission = paper.mission(vehicles)
@@ -48,7 +48,7 @@ def one(vehicles, n_samples, iterations):
     grid = default_grid(tf)
     samples = Sobol(n_samples, seed=0)
     res = model.solve(time=grid, samples=samples, progress=False, check=False, tee=True,
-                      options={"max_iter": iterations, "mu_strategy": "adaptive", "tol": 1e-6,
+                      options={**IPOPT_OPTIONS, "max_iter": iterations,
                                "print_timing_statistics": "yes", "print_level": 5})
     print(f"PROFILE_RESULT iterations={res.iterations} mission_time_s={tf:.2f}", flush=True)
     # the kernel alone at the start values

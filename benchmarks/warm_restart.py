@@ -30,16 +30,15 @@ def main():
     import paper_sand_ripples as paper
 
     from infmcm.sampling import rule_named
-    from infmcm.mcm.mission import default_grid
+    from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
 
     mission = paper.build("1").stages[0]
     rule = rule_named("sobol", a.n_samples, seed=0)
     grid = default_grid(a.time)
-    base = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
 
     def solve(guess, extra):
         model = mission.build("min_risk", mission_time_s=a.time, guess=guess)
-        res = model.solve(time=grid, samples=rule, options={**base, **extra}, progress=False, check=False)
+        res = model.solve(time=grid, samples=rule, options={**IPOPT_OPTIONS, **extra}, progress=False, check=False)
         return res, model, mission._risk_of(res, model)
 
     res, model, risk = solve(None, {})

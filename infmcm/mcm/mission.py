@@ -157,6 +157,10 @@ RIPPLES = ("inline", "lifted")
 MEET = ("tighten", "relax", None)
 
 
+#: IPOPT options of every fixed-time solve of :meth:`SearchMission.solve`, under its
+#: ``options`` (which override them).
+IPOPT_OPTIONS = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
+
 #: The default time grid's fewest elements, whatever the mission time.
 MIN_ELEMENTS = 40
 
@@ -656,8 +660,7 @@ class SearchMission:
             samples = Sobol(n_samples, seed=seed)
         if not isinstance(samples, SampleRule):
             raise ModelError("samples must be a SampleRule")
-        opts = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
-        opts.update(options or {})
+        opts = {**IPOPT_OPTIONS, **(options or {})}
         t0 = _time.perf_counter()
         ws = warm_start.results if isinstance(warm_start, MissionResult) else warm_start
         kw = dict(time=time, samples=samples, options=opts, progress=progress,
@@ -959,4 +962,5 @@ class SearchMission:
         return self._copy(seafloor=seafloor)
 
 
-__all__ = ["BoxArea", "Evaluation", "MissionResult", "SearchMission", "Track", "default_grid"]
+__all__ = ["BoxArea", "Evaluation", "IPOPT_OPTIONS", "MissionResult", "SearchMission", "Track",
+           "default_grid"]

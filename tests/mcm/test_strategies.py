@@ -263,6 +263,12 @@ def test_warm_options_reach_the_solves_that_start_from_a_plan():
     assert hist[0][1] <= mission.risk and hist[0][3] > 3  # the spiral's solve met R, unhindered
     assert len(hist) >= 2 and all(h[3] <= 3 for h in hist[1:])
     assert r.mission_time_s == hist[0][0]  # the capped re-optimisations did not converge
+    from infmcm.mcm.mission import IPOPT_OPTIONS
+
+    # the solve's IPOPT options under the given ones
+    assert r.results.options["max_iter"] == 800 and IPOPT_OPTIONS["max_iter"] == 1500
+    assert {k: r.results.options[k] for k in ("mu_strategy", "tol")} == {
+        k: IPOPT_OPTIONS[k] for k in ("mu_strategy", "tol")}
     with pytest.raises(ModelError, match="warm_options"):
         mission.solve(warm_options=["mu_init", 1e-4])
 
