@@ -1,9 +1,11 @@
 """Where an IPOPT iteration's time goes on a mission solve: IPOPT's own timing statistics per iteration.
 
     .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
+        [--element-s 40]
 
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
-solve's mission time (``SearchMission.initial_mission_time``) on the default time grid,
+solve's mission time (``SearchMission.initial_mission_time``) on the default time grid
+(elements of at most ``--element-s`` seconds, default ``mission.ELEMENT_S``),
 from the spiral, runs IPOPT for ``--iterations`` iterations (the solve's default options
 otherwise) with ``print_timing_statistics`` in a subprocess, and prints IPOPT's problem
 size and its timing entries in milliseconds per iteration: the function evaluations
@@ -36,7 +38,7 @@ SIZES = ["Total number of variables", "Total number of equality constraints",
          "Number of nonzeros in Lagrangian Hessian"]
 
 
-def one(vehicles, n_samples, iterations):
+def one(vehicles, n_samples, iterations, element_s):
     import paper_sand_ripples as paper
 
     from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
@@ -45,7 +47,7 @@ def one(vehicles, n_samples, iterations):
     mission = paper.mission(vehicles)
     tf = mission.initial_mission_time()
     model = mission.build("min_risk", mission_time_s=tf)
-    grid = default_grid(tf)
+    grid = default_grid(tf, element_s)
     samples = Sobol(n_samples, seed=0)
     res = model.solve(time=grid, samples=samples, progress=False, check=False, tee=True,
                       options={**IPOPT_OPTIONS, "max_iter": iterations,
@@ -72,15 +74,24 @@ def main(argv=None):
     ap.add_argument("--vehicles", type=int, default=1)
     ap.add_argument("--n-samples", type=int, default=512)
     ap.add_argument("--iterations", type=int, default=60)
+    ap.add_argument("--element-s", type=float, default=None,
+                    help="longest element of the grid, seconds (default: mission.ELEMENT_S)")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:
         ap.error("--iterations, --n-samples and --vehicles must be positive")
+    if args.element_s is None:
+        from infmcm.mcm.mission import ELEMENT_S
+
+        args.element_s = ELEMENT_S
+    if not args.element_s > 0:
+        ap.error("--element-s must be positive")
     if args.one:
-        one(args.vehicles, args.n_samples, args.iterations)
+        one(args.vehicles, args.n_samples, args.iterations, args.element_s)
         return 0
     cmd = [sys.executable, os.path.abspath(__file__), "--one", "--vehicles", str(args.vehicles),
-           "--n-samples", str(args.n_samples), "--iterations", str(args.iterations)]
+           "--n-samples", str(args.n_samples), "--iterations", str(args.iterations),
+           "--element-s", repr(args.element_s)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     text = proc.stdout
     got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+)", text)
@@ -89,7 +100,7 @@ def main(argv=None):
         raise SystemExit(f"the profiled solve failed (exit {proc.returncode})")
     its = int(got.group(1))
     print(f"case 1, {args.vehicles} vehicle(s), fixed time {got.group(2)} s from the spiral, "
-          f"default grid, {args.n_samples} Sobol' samples, {its} IPOPT iterations")
+          f"elements of at most {args.element_s:g} s, {args.n_samples} Sobol' samples, {its} IPOPT iterations")
     for name in SIZES:
         m = re.search(re.escape(name) + r"\.*:\s+(\d+)", text)
         print(f"  {name}: {m.group(1) if m else '?'}")

@@ -1,7 +1,7 @@
 """The two ways of meeting the requested risk on fresh samples, compared on the paper's cases.
 
     .venv/bin/python benchmarks/meet_strategies.py [--cases 1,3] [--vehicles 1,2]
-        [--meet tighten,relax] [--out DIR] [--jobs 1] [--n-time N --n-samples M]
+        [--meet tighten,relax] [--out DIR] [--jobs 1] [--n-time N --n-samples M] [--element-s S]
 
 For every case x vehicles x meet it runs
 
@@ -73,9 +73,11 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--n-time", type=int, default=None, help="default: the scenario's grid")
     ap.add_argument("--n-samples", type=int, default=None, help="default: the scenario's 512")
+    ap.add_argument("--element-s", type=float, default=None,
+                    help="the longest element, seconds (infmcm run --element-s; default mission.ELEMENT_S)")
     args = ap.parse_args(argv)
     grid = []
-    for flag, v in (("--n-time", args.n_time), ("--n-samples", args.n_samples)):
+    for flag, v in (("--n-time", args.n_time), ("--n-samples", args.n_samples), ("--element-s", args.element_s)):
         if v is not None:
             grid += [flag, str(v)]
     meets = args.meet.split(",")

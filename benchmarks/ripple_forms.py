@@ -1,11 +1,11 @@
 """The ripple factor inline in the kernel's integrand or lifted into variables, per iteration.
 
     .venv/bin/python benchmarks/ripple_forms.py [--scenarios quadrilateral,paper]
-        [--forms inline,lifted] [--max-iter 40] [--n-samples 512]
+        [--forms inline,lifted] [--max-iter 40] [--n-samples 512] [--element-s 40]
 
 One row per (scenario, form): the last window (0.1 rad) of the rippled case at the
 continuation's mission time (1.5 x the flat-floor estimate) on the default grid
-(elements of at most 60 s, at least 40), the fixed-time risk minimisation from the
+(elements of at most ``--element-s`` seconds, default ``mission.ELEMENT_S``; at least 40), the fixed-time risk minimisation from the
 spiral that every stage of the continuation solves, stopped after ``--max-iter``
 IPOPT iterations: the point is the cost per iteration, not the optimum. Columns: time
 points N, vehicles V, ripple zones, the kernel's inputs per time point (3 per vehicle
@@ -40,14 +40,14 @@ def mission_of(name, vehicles):
     return case.stages[-1], case.stage_options[0]["start_time_s"]
 
 
-def row(name, form, vehicles, max_iter, n_samples):
+def row(name, form, vehicles, max_iter, n_samples, element_s=None):
     import infmcm as im
     from infmcm.mcm.mission import default_grid
     from infmcm.transcribe import kernels
 
     mission, T = mission_of(name, vehicles)
     mission.ripples = form
-    grid = default_grid(T)
+    grid = default_grid(T) if element_s is None else default_grid(T, element_s)
     model = mission.build("min_risk", mission_time_s=T)
     res = model.solve(time=grid, samples=im.Sobol(n_samples, seed=0),
                       measure_form="kernel", options={"max_iter": max_iter, "mu_strategy": "adaptive"},
@@ -68,14 +68,18 @@ def main():
     ap.add_argument("--vehicles", type=int, default=1, help="vehicles of the paper's case 3")
     ap.add_argument("--max-iter", type=int, default=40)
     ap.add_argument("--n-samples", type=int, default=512)
+    ap.add_argument("--element-s", type=float, default=None,
+                    help="longest element of the grid, seconds (default: mission.ELEMENT_S)")
     a = ap.parse_args()
+    if a.element_s is not None and not a.element_s > 0:
+        ap.error("--element-s must be positive")
     cols = (("scenario", "14s"), ("form", "7s"), ("N", "4d"), ("V", "2d"), ("zones", "5d"),
             ("inputs", "6d"), ("T_s", "9.2f"), ("build_s", "8.2f"), ("iterations", "10d"),
             ("s_per_iter", "10.3f"), ("risk", "8.4f"), ("status", "s"))
     print(" ".join(c.ljust(width(s)) for c, s in cols))
     for name in a.scenarios.split(","):
         for form in a.forms.split(","):
-            r = row(name, form, a.vehicles, a.max_iter, a.n_samples)
+            r = row(name, form, a.vehicles, a.max_iter, a.n_samples, a.element_s)
             print(" ".join(fmt(r[c], s) for c, s in cols), flush=True)
 
 

@@ -1,6 +1,6 @@
 """Sample rules of the optimisation compared on the paper's one-vehicle case 1, over seeds.
 
-    .venv/bin/python benchmarks/sample_rules.py [--n-time N] [--n-samples 512] [--seeds 8]
+    .venv/bin/python benchmarks/sample_rules.py [--n-time N | --element-s S] [--n-samples 512] [--seeds 8]
         [--first-seed 0] [--rules sobol,halton,lattice,mc] [--jobs 1] [--json OUT]
     .venv/bin/python benchmarks/sample_rules.py --merge OUT1 OUT2 ...   # tables of saved runs
 
@@ -10,7 +10,8 @@ F, default 0; ``--seeds`` K, default 8) it runs case 1
 of ``scenarios/paper_sand_ripples.py`` with one vehicle, ``build("1", vehicles=1,
 n_time=..., n_samples=..., seed=s, rule=r)`` and ``case.run()``: the scenario's defaults
 otherwise (``shorten`` with ``tighten`` rounds). Without ``--n-time`` the grid is the
-scenario's default (elements of at most 60 s, at least 40); ``--n-samples`` defaults to
+scenario's default (elements of at most ``--element-s`` seconds, default
+``mission.ELEMENT_S`` = 40, at least 40 elements); ``--n-samples`` defaults to
 the scenario's 512. Each run is its own subprocess
 (``--one RULE SEED``, which prints one JSON line), so the runs are independent and
 ``--jobs 2`` runs two at a time (one per core; the children get one BLAS/OpenMP thread
@@ -66,12 +67,14 @@ MARK = "SAMPLE_RULES_RESULT "
 RISK = 0.10  # the scenario's requested residual risk (checked against the mission's)
 
 
-def one(rule, seed, n_time, n_samples, vehicles):
+def one(rule, seed, n_time, n_samples, vehicles, element_s=None):
     """Run case 1 with ``rule`` and ``seed``; the record of the run."""
     from infmcm.cli import load_scenario, outcome_record
 
     scenario = load_scenario(SCENARIO)
     options = dict(vehicles=vehicles, n_time=n_time, n_samples=n_samples, seed=seed, rule=rule)
+    if element_s is not None:
+        options["element_s"] = element_s
     case = scenario.build("1", **options)
     if case.mission.risk != RISK:
         raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
@@ -107,6 +110,8 @@ def launch(rule, seed, args):
            "--n-samples", str(args.n_samples), "--vehicles", str(args.vehicles)]
     if args.n_time is not None:
         cmd += ["--n-time", str(args.n_time)]
+    if args.element_s is not None:
+        cmd += ["--element-s", repr(args.element_s)]
     t0 = time.perf_counter()
     rec, status, error = run_marked(cmd, MARK)
     wall = time.perf_counter() - t0
@@ -181,7 +186,9 @@ def _positive(text):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n-time", type=_positive, default=None,
-                    help="finite elements of the time grid (default: the scenario's, elements <= 60 s)")
+                    help="finite elements of the time grid (default: the scenario's, elements <= --element-s)")
+    ap.add_argument("--element-s", type=float, default=None,
+                    help="without --n-time: the longest element, seconds (default mission.ELEMENT_S)")
     ap.add_argument("--n-samples", type=_positive, default=512,
                     help="samples of the optimisation (a power of two, for lattice)")
     ap.add_argument("--seeds", type=_positive, default=8, help="seeds 0..K-1 (default 8)")
@@ -198,10 +205,12 @@ def main(argv=None):
 
     if args.merge:
         return merge(args.merge)
+    if args.element_s is not None and not (args.element_s > 0 and args.n_time is None):
+        ap.error("--element-s: give positive seconds, and not with --n-time")
 
     if args.one:
         rule, seed = args.one[0], int(args.one[1])
-        print(MARK + json.dumps(one(rule, seed, args.n_time, args.n_samples, args.vehicles)), flush=True)
+        print(MARK + json.dumps(one(rule, seed, args.n_time, args.n_samples, args.vehicles, args.element_s)), flush=True)
         return 0
 
     from infmcm.errors import InfmcmError
@@ -221,6 +230,8 @@ def main(argv=None):
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     todo = [(r, s) for s in seeds for r in rules]
     grid = "default grid" if args.n_time is None else f"{args.n_time} elements"
+    if args.element_s is not None:
+        grid += f" (elements of at most {args.element_s:g} s)"
     print(f"case 1, {args.vehicles} vehicle(s), {grid}, {args.n_samples} samples; "
           f"rules {', '.join(rules)} (of {', '.join(RULES)}); seeds {seeds[0]}..{seeds[-1]}; "
           f"{len(todo)} runs, {args.jobs} at a time", flush=True)
@@ -231,7 +242,8 @@ def main(argv=None):
     def save():
         if args.json:
             order = sorted(runs, key=lambda r: (rules.index(r["rule"]), r["seed"]))
-            data = {"n_time": args.n_time, "n_samples": args.n_samples, "vehicles": args.vehicles,
+            data = {"n_time": args.n_time, "element_s": args.element_s,
+                    "n_samples": args.n_samples, "vehicles": args.vehicles,
                     "seeds": list(seeds), "rules": rules, "requested_risk": RISK,
                     "runs": order, "summary": summary(order, rules),
                     "complete": len(runs) == len(todo)}

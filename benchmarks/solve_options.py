@@ -1,8 +1,9 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,monotone,capped,tol1pct,early,push,theta1,theta01] [--case 1] [--vehicles 1]
-        [--n-time N] [--n-samples 512] [--jobs 1] [--json OUT]
+        [--sets default,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30] [--case 1]
+        [--vehicles 1]
+        [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
 Most of a case-1 solve's IPOPT iterations are spent in the re-optimisations of cut
 plans (``strategy="shorten"``), each of which starts from a plan that already meets the
@@ -27,7 +28,11 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   search accepts no trial point whose constraint violation exceeds theta_max_fact x
   max(1, the start's), default 1e4; some re-optimisations of cut plans stepped to
   dynamics violations of 10 to 600 and spent hundreds of iterations restoring them at a
-  worse risk.
+  worse risk;
+- ``e60``, ``e30``: ``element_s`` 60 or 30 (the default grid's longest element, seconds;
+  the default is ``mission.ELEMENT_S`` = 40; 60 was the default before): on one vehicle
+  the mission time sets the elements (max(40, ceil(T / element_s))), on two the floor of
+  40 elements mostly does.
 
 For every set and seed this runs case ``--case`` (1, or 3: the continuation over the
 ripple window) of ``scenarios/paper_sand_ripples.py``
@@ -67,14 +72,18 @@ SETS = {
     "push": {"warm_options": {"bound_push": 1e-8, "bound_frac": 1e-8}},
     "theta1": {"warm_options": {"theta_max_fact": 1.0}},
     "theta01": {"warm_options": {"theta_max_fact": 0.1}},
+    "e60": {"element_s": 60.0},
+    "e30": {"element_s": 30.0},
 }
 
 
-def one(name, seed, n_time, n_samples, vehicles, case_name="1"):
+def one(name, seed, n_time, n_samples, vehicles, case_name="1", element_s=None):
     from infmcm.cli import load_scenario, outcome_record
 
     scenario = load_scenario(SCENARIO)
     options = dict(vehicles=vehicles, n_time=n_time, n_samples=n_samples, seed=seed)
+    if element_s is not None:
+        options["element_s"] = element_s
     case = scenario.build(case_name, **options)
     if case.mission.risk != RISK:
         raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
@@ -95,6 +104,8 @@ def launch(name, seed, args):
            "--case", args.case]
     if args.n_time is not None:
         cmd += ["--n-time", str(args.n_time)]
+    if args.element_s is not None:
+        cmd += ["--element-s", repr(args.element_s)]
     rec, status, error = run_marked(cmd, MARK)
     if rec is None:
         return {"set": name, "seed": seed, "status": status, "error": error, "met": False}
@@ -123,12 +134,16 @@ def main(argv=None):
     ap.add_argument("--vehicles", type=int, default=1)
     ap.add_argument("--n-time", type=int, default=None)
     ap.add_argument("--n-samples", type=int, default=512)
+    ap.add_argument("--element-s", type=float, default=None,
+                    help="every set's longest element, seconds, unless the set gives its own "
+                         "(default mission.ELEMENT_S); 60 reproduces the runs made before it was 40")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", default=None)
     ap.add_argument("--one", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one:
-        rec = one(args.one[0], int(args.one[1]), args.n_time, args.n_samples, args.vehicles, args.case)
+        rec = one(args.one[0], int(args.one[1]), args.n_time, args.n_samples, args.vehicles, args.case,
+                  args.element_s)
         print(MARK + json.dumps(rec), flush=True)
         return 0
     names = [s.strip() for s in args.sets.split(",") if s.strip()]
@@ -137,7 +152,11 @@ def main(argv=None):
         ap.error(f"--sets: unknown {', '.join(unknown)}; choose from {', '.join(SETS)}")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     todo = [(n, s) for s in seeds for n in names]
+    if args.element_s is not None and not (args.element_s > 0 and args.n_time is None):
+        ap.error("--element-s: give positive seconds, and not with --n-time")
     grid = "default grid" if args.n_time is None else f"{args.n_time} elements"
+    if args.element_s is not None:
+        grid += f" (elements of at most {args.element_s:g} s)"
     print(f"case {args.case}, {args.vehicles} vehicle(s), {grid}, {args.n_samples} Sobol' samples; "
           f"option sets {', '.join(f'{n} = {SETS[n]}' for n in names)}; seeds "
           f"{seeds[0]}..{seeds[-1]}", flush=True)

@@ -1,10 +1,11 @@
 """How far IPOPT's barrier start moves a warm start: re-solve a converged plan at its own time.
 
     .venv/bin/python benchmarks/warm_restart.py [--time 2841.9] [--n-samples 512]
-        [--pushes 1e-2,1e-8]
+        [--pushes 1e-2,1e-8] [--element-s 40]
 
 Solves the paper's case-1 fixed-time risk minimisation (one vehicle, flat floor, the
-default grid for that time: max(40, ceil(T / 60 s)) Radau elements, scrambled Sobol'
+default grid for that time: max(40, ceil(T / element_s)) Radau elements, ``--element-s``
+default ``mission.ELEMENT_S``; scrambled Sobol'
 samples, seed 0) from the spiral, then solves the same problem again starting from the
 converged plan, once per bound push (IPOPT's ``bound_push`` and ``bound_frac``; 1e-2 is
 IPOPT's default). A start that IPOPT keeps converges in a few iterations to the same
@@ -26,7 +27,11 @@ def main():
     ap.add_argument("--time", type=float, default=2841.9, help="mission time, seconds")
     ap.add_argument("--n-samples", type=int, default=512)
     ap.add_argument("--pushes", default="1e-2,1e-8")
+    ap.add_argument("--element-s", type=float, default=None,
+                    help="longest element of the grid, seconds (default: mission.ELEMENT_S)")
     a = ap.parse_args()
+    if a.element_s is not None and not a.element_s > 0:
+        ap.error("--element-s must be positive")
     import paper_sand_ripples as paper
 
     from infmcm.sampling import rule_named
@@ -34,7 +39,7 @@ def main():
 
     mission = paper.build("1").stages[0]
     rule = rule_named("sobol", a.n_samples, seed=0)
-    grid = default_grid(a.time)
+    grid = default_grid(a.time) if a.element_s is None else default_grid(a.time, a.element_s)
 
     def solve(guess, extra):
         model = mission.build("min_risk", mission_time_s=a.time, guess=guess)

@@ -1,7 +1,7 @@
 """The ``infmcm`` command line.
 
     infmcm list SCENARIO.py
-    infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N] [--n-samples M]
+    infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N | --element-s S] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
                [--meet tighten|relax|none] [--rule sobol|halton|lattice|mc]
                [--out DIR] [--json FILE] [--quiet]
@@ -66,6 +66,16 @@ def _positive(text):
     return v
 
 
+def _seconds(text):
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text} is not a number of seconds") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text} is not a positive number of seconds")
+    return v
+
+
 def _parser():
     p = argparse.ArgumentParser(prog="infmcm", description="Plan mine-countermeasure search missions.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -76,6 +86,9 @@ def _parser():
     run.add_argument("--case", help="the case to run (default: the scenario's DEFAULT_CASE)")
     run.add_argument("--vehicles", type=_positive)
     run.add_argument("--n-time", type=_positive, help="finite elements of the time grid")
+    run.add_argument("--element-s", type=_seconds,
+                     help="without --n-time: the longest element of the time grid, seconds "
+                          "(SearchMission.solve(element_s=...); default infmcm.mcm.mission.ELEMENT_S)")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
     run.add_argument("--seed", type=int)
     run.add_argument("--strategy", choices=STRATEGIES,
@@ -237,7 +250,11 @@ def main(argv=None) -> int:
                 f"scenario '{args.scenario}' has no case '{args.case}'; its cases are "
                 f"{', '.join(scenario.CASES)}"
             )
+        if args.element_s is not None and args.n_time is not None:
+            raise InfmcmError("give --n-time (a fixed number of elements) or --element-s (the longest "
+                              "element, the number following the mission time), not both")
         options = {k: v for k, v in (("vehicles", args.vehicles), ("n_time", args.n_time),
+                                     ("element_s", args.element_s),
                                      ("n_samples", args.n_samples), ("seed", args.seed),
                                      ("strategy", args.strategy), ("meet", args.meet),
                                      ("rule", args.rule))

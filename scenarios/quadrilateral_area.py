@@ -68,12 +68,14 @@ def mission(vehicles=N_VEHICLES, floor=None, label=""):
 
 
 def build(case, vehicles=N_VEHICLES, n_time=None, n_samples=512, seed=0, strategy="shorten",
-          max_steps=8, meet="tighten", rule="sobol"):
+          max_steps=8, meet="tighten", rule="sobol", element_s=None):
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
     # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
                "max_steps": max_steps, "meet": meet,
                "samples": rule_named(rule, n_samples, seed=seed)}
+    if element_s is not None:  # else SearchMission.solve's default (mission.ELEMENT_S)
+        options["element_s"] = float(element_s)
     if case == "1":
         return Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor")],
                     solve_options=options)

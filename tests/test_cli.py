@@ -328,6 +328,7 @@ def test_parser_accepts_rule_and_rejects_a_bad_one(capsys):
 @pytest.mark.parametrize("argv, options", [
     (["--rule", "mc"], {"rule": "mc"}),
     (["--rule", "lattice", "--n-samples", "64", "--seed", "4"], {"rule": "lattice", "n_samples": 64, "seed": 4}),
+    (["--element-s", "60"], {"element_s": 60.0}),
     ([], {}),  # not given: not passed, the scenario's default holds
 ])
 def test_cli_passes_the_rule_to_build_only_when_given(argv, options, monkeypatch, capsys):
@@ -427,3 +428,29 @@ def test_case_2_in_sample_risk_uses_the_chosen_rule():
                                         rule=Sobol(8, seed=2), simulate=False)
     assert abs(sob.risk - ins.risk) > 1e-9
     assert outcome.result.validation.n_samples == 256  # 20 x the rule's 8, as case 1's
+
+
+# ---------------------------------------------------------------------- the time grid
+@pytest.mark.parametrize("bad", ["0", "-5", "nan", "inf", "long"])
+def test_parser_rejects_an_element_length_that_is_not_positive_seconds(bad, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", SCENARIO, "--case", "1", "--element-s", bad])
+    assert exc.value.code == 2
+    assert "--element-s" in capsys.readouterr().err
+
+
+def test_element_s_with_n_time_exits_2_naming_both(capsys):
+    assert main(["run", SCENARIO, "--case", "1", "--element-s", "60", "--n-time", "4", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--n-time" in err and "--element-s" in err and "not both" in err
+
+
+@pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
+def test_scenario_build_puts_element_s_in_every_solve_option_only_when_given(path):
+    sc = load_scenario(path)
+    for case_name in sc.CASES:
+        assert "element_s" not in sc.build(case_name).solve_options  # the mission's default
+        case = sc.build(case_name, element_s=60)
+        assert case.solve_options["element_s"] == 60.0
+        if case.track_of is not None:
+            assert case.track_of.solve_options["element_s"] == 60.0

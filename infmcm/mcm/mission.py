@@ -164,8 +164,14 @@ IPOPT_OPTIONS = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
 #: The default time grid's fewest elements, whatever the mission time.
 MIN_ELEMENTS = 40
 
+#: The default time grid's longest element (s): 100 m of track at 2.5 m/s, a 120-degree
+#: turn at 3 deg/s. On the paper's cases 1 and 3 (one vehicle) 40 s elements gave shorter
+#: missions in fewer IPOPT iterations than 60 s ones (README, ``benchmarks/solve_options.py
+#: --sets e60,default``).
+ELEMENT_S = 40.0
 
-def default_grid(mission_time_s: float, element_s: float = 60.0) -> Collocation:
+
+def default_grid(mission_time_s: float, element_s: float = ELEMENT_S) -> Collocation:
     """The default time grid of a fixed-time solve: Radau collocation with 2 points per
     element, max(MIN_ELEMENTS, ceil(T / element_s)) elements, so that none is longer than
     ``element_s`` seconds."""
@@ -410,7 +416,7 @@ class SearchMission:
               validation_factor=(20, 5), time_limit=None, check=False,
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
-              meet_max_samples=None, start_time_s=None, element_s=60.0, warm_options=None,
+              meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
               early_stop=None):
         """Plan the mission; returns a :class:`MissionResult`.
 
@@ -455,9 +461,9 @@ class SearchMission:
 
         The time grid: Radau collocation with 2 points per element; ``n_time`` elements
         when given, else each fixed-time solve at mission time T gets
-        max(40, ceil(T / element_s)) elements, so that an element stays shorter than
-        ``element_s`` seconds (60 s: 150 m at 2.5 m/s, a 180-degree turn at 3 deg/s) as
-        the strategy changes T; a given ``time`` is used as it is. The samples: a
+        max(MIN_ELEMENTS, ceil(T / element_s)) elements (MIN_ELEMENTS = 40), so that an
+        element stays shorter than ``element_s`` seconds (default ``ELEMENT_S`` = 40 s:
+        100 m at 2.5 m/s, a 120-degree turn at 3 deg/s) as the strategy changes T; a given ``time`` is used as it is. The samples: a
         scrambled Sobol' rule of ``n_samples`` points, or the rule ``samples``.
 
         ``warm_options``: IPOPT options added to ``options`` for the solves that start
@@ -495,7 +501,7 @@ class SearchMission:
             raise ModelError(f"warm_options = {warm_options!r}: give a dict of IPOPT options, "
                              "e.g. {'mu_strategy': 'monotone', 'mu_init': 1e-4}")
         if not (isinstance(element_s, (int, float)) and element_s > 0):
-            raise ModelError(f"element_s = {element_s!r}: give the longest element in seconds, e.g. 60")
+            raise ModelError(f"element_s = {element_s!r}: give the longest element in seconds, e.g. 40")
         if early_stop is not None and not (isinstance(early_stop, (int, float)) and 0 < early_stop <= 1):
             raise ModelError(f"early_stop = {early_stop!r}: give a fraction of the asked risk in (0, 1], "
                              "e.g. 0.85, or None")
@@ -640,7 +646,7 @@ class SearchMission:
         return out
 
     def _solve_pass(self, n_time=None, n_samples=512, seed=0, time=None, samples=None,
-                    element_s=60.0, options=None, warm_start=None, progress=True, validate=True,
+                    element_s=ELEMENT_S, options=None, warm_start=None, progress=True, validate=True,
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
@@ -963,4 +969,4 @@ class SearchMission:
 
 
 __all__ = ["BoxArea", "Evaluation", "IPOPT_OPTIONS", "MissionResult", "SearchMission", "Track",
-           "default_grid"]
+           "default_grid", "ELEMENT_S", "MIN_ELEMENTS"]

@@ -569,3 +569,16 @@ def test_box_area():
     np.testing.assert_allclose(a.outline(), [[0, 1], [4, 1], [4, 3], [0, 3]])
     with pytest.raises(ModelError):
         BoxArea((5.0, 5.0), (1.0, 25.0))
+
+
+def test_default_grid_keeps_elements_at_most_element_s_long_with_a_floor_of_40():
+    from infmcm.mcm.mission import ELEMENT_S, MIN_ELEMENTS, default_grid
+
+    assert (ELEMENT_S, MIN_ELEMENTS) == (40.0, 40)
+    for T in (500.0, 1600.0, 1600.5, 2377.89, 4262.86):
+        g = default_grid(T)
+        assert g.ncp == 2
+        assert g.nfe == max(40, math.ceil(T / 40.0))
+        assert T / g.nfe <= ELEMENT_S + 1e-9
+    assert default_grid(2400.0).nfe == 60 and default_grid(2400.0, 60.0).nfe == 40
+    assert default_grid(1600.0).nfe == 40  # exactly 40 s elements: no 41st
