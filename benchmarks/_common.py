@@ -36,3 +36,20 @@ def fmt(v, spec):
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "-".rjust(width(spec))
     return format(v, spec)
+
+
+def add_element_s(ap):
+    """The ``--element-s`` option: the default grid's longest element in seconds (the
+    mission's ``element_s``; None: ``mission.ELEMENT_S``; 60 reproduces the runs made
+    before 40 s was the default)."""
+    ap.add_argument("--element-s", type=float, default=None,
+                    help="the default grid's longest element, seconds (default mission.ELEMENT_S; "
+                         "60 was the default before)")
+
+
+def element_s_of(ap, args):
+    """``args.element_s`` checked: positive, and not with ``--n-time`` (a fixed grid)."""
+    v = args.element_s
+    if v is not None and not (v > 0 and math.isfinite(v) and getattr(args, "n_time", None) is None):
+        ap.error("--element-s: give positive seconds, and not with --n-time")
+    return v

@@ -6,7 +6,8 @@
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
 solve's mission time (``SearchMission.initial_mission_time``) on the default time grid
 (elements of at most ``--element-s`` seconds, default ``mission.ELEMENT_S``),
-from the spiral, runs IPOPT for ``--iterations`` iterations (the solve's default options
+from the spiral, the risk as a kernel whatever the grid, runs IPOPT for ``--iterations``
+iterations (the solve's default options
 otherwise) with ``print_timing_statistics`` in a subprocess, and prints IPOPT's problem
 size and its timing entries in milliseconds per iteration: the function evaluations
 (the measure kernel's grey box is evaluated in the "equality constraint Jacobian" call,
@@ -25,7 +26,9 @@ import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(HERE, "..", "scenarios"))
+from _common import add_element_s, element_s_of  # noqa: E402
 
 #: IPOPT timing entries printed, in this order (name as IPOPT prints it, indent)
 ENTRIES = [("OverallAlgorithm", 0), ("Function Evaluations", 0), ("Equality constraints", 1),
@@ -49,14 +52,14 @@ def one(vehicles, n_samples, iterations, element_s):
     model = mission.build("min_risk", mission_time_s=tf)
     grid = default_grid(tf, element_s)
     samples = Sobol(n_samples, seed=0)
-    res = model.solve(time=grid, samples=samples, progress=False, check=False, tee=True,
+    res = model.solve(time=grid, samples=samples, measure_form="kernel", progress=False, check=False, tee=True,
                       options={**IPOPT_OPTIONS, "max_iter": iterations,
                                "print_timing_statistics": "yes", "print_level": 5})
     print(f"PROFILE_RESULT iterations={res.iterations} mission_time_s={tf:.2f}", flush=True)
     # the kernel alone at the start values
     from infmcm.transcribe.pyomo_model import transcribe
 
-    tr = transcribe(model, time=grid, samples=samples)
+    tr = transcribe(model, time=grid, samples=samples, measure_form="kernel")
     (_, out, kernel), = tr.kernels.values()
     u = out.parent_block().get_external_model()._u.copy()
     times = []
@@ -74,18 +77,15 @@ def main(argv=None):
     ap.add_argument("--vehicles", type=int, default=1)
     ap.add_argument("--n-samples", type=int, default=512)
     ap.add_argument("--iterations", type=int, default=60)
-    ap.add_argument("--element-s", type=float, default=None,
-                    help="longest element of the grid, seconds (default: mission.ELEMENT_S)")
+    add_element_s(ap)
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:
         ap.error("--iterations, --n-samples and --vehicles must be positive")
-    if args.element_s is None:
+    if element_s_of(ap, args) is None:
         from infmcm.mcm.mission import ELEMENT_S
 
         args.element_s = ELEMENT_S
-    if not args.element_s > 0:
-        ap.error("--element-s must be positive")
     if args.one:
         one(args.vehicles, args.n_samples, args.iterations, args.element_s)
         return 0

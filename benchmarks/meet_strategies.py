@@ -31,7 +31,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from _common import one_thread_env  # noqa: E402
+from _common import add_element_s, element_s_of, one_thread_env  # noqa: E402
 SCENARIO = os.path.join(HERE, "..", "scenarios", "paper_sand_ripples.py")
 
 
@@ -73,9 +73,9 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--n-time", type=int, default=None, help="default: the scenario's grid")
     ap.add_argument("--n-samples", type=int, default=None, help="default: the scenario's 512")
-    ap.add_argument("--element-s", type=float, default=None,
-                    help="the longest element, seconds (infmcm run --element-s; default mission.ELEMENT_S)")
+    add_element_s(ap)  # passed on as infmcm run --element-s
     args = ap.parse_args(argv)
+    element_s_of(ap, args)
     grid = []
     for flag, v in (("--n-time", args.n_time), ("--n-samples", args.n_samples), ("--element-s", args.element_s)):
         if v is not None:

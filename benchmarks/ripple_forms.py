@@ -22,7 +22,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(HERE, "..", "scenarios"))
-from _common import fmt, width  # noqa: E402
+from _common import add_element_s, element_s_of, fmt, width  # noqa: E402
 
 
 def mission_of(name, vehicles):
@@ -68,11 +68,9 @@ def main():
     ap.add_argument("--vehicles", type=int, default=1, help="vehicles of the paper's case 3")
     ap.add_argument("--max-iter", type=int, default=40)
     ap.add_argument("--n-samples", type=int, default=512)
-    ap.add_argument("--element-s", type=float, default=None,
-                    help="longest element of the grid, seconds (default: mission.ELEMENT_S)")
+    add_element_s(ap)
     a = ap.parse_args()
-    if a.element_s is not None and not a.element_s > 0:
-        ap.error("--element-s must be positive")
+    element_s_of(ap, a)
     cols = (("scenario", "14s"), ("form", "7s"), ("N", "4d"), ("V", "2d"), ("zones", "5d"),
             ("inputs", "6d"), ("T_s", "9.2f"), ("build_s", "8.2f"), ("iterations", "10d"),
             ("s_per_iter", "10.3f"), ("risk", "8.4f"), ("status", "s"))

@@ -60,7 +60,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from _common import fmt, run_marked  # noqa: E402
+from _common import add_element_s, element_s_of, fmt, run_marked  # noqa: E402
 SCENARIO = os.path.join(HERE, "..", "scenarios", "paper_sand_ripples.py")
 #: the child's result line starts with this (IPOPT may print to stdout as well)
 MARK = "SAMPLE_RULES_RESULT "
@@ -187,8 +187,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n-time", type=_positive, default=None,
                     help="finite elements of the time grid (default: the scenario's, elements <= --element-s)")
-    ap.add_argument("--element-s", type=float, default=None,
-                    help="without --n-time: the longest element, seconds (default mission.ELEMENT_S)")
+    add_element_s(ap)
     ap.add_argument("--n-samples", type=_positive, default=512,
                     help="samples of the optimisation (a power of two, for lattice)")
     ap.add_argument("--seeds", type=_positive, default=8, help="seeds 0..K-1 (default 8)")
@@ -205,8 +204,7 @@ def main(argv=None):
 
     if args.merge:
         return merge(args.merge)
-    if args.element_s is not None and not (args.element_s > 0 and args.n_time is None):
-        ap.error("--element-s: give positive seconds, and not with --n-time")
+    element_s_of(ap, args)
 
     if args.one:
         rule, seed = args.one[0], int(args.one[1])

@@ -56,7 +56,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from _common import fmt, run_marked  # noqa: E402
+from _common import add_element_s, element_s_of, fmt, run_marked  # noqa: E402
 SCENARIO = os.path.join(HERE, "..", "scenarios", "paper_sand_ripples.py")
 MARK = "SOLVE_OPTIONS_RESULT "
 RISK = 0.10
@@ -134,9 +134,7 @@ def main(argv=None):
     ap.add_argument("--vehicles", type=int, default=1)
     ap.add_argument("--n-time", type=int, default=None)
     ap.add_argument("--n-samples", type=int, default=512)
-    ap.add_argument("--element-s", type=float, default=None,
-                    help="every set's longest element, seconds, unless the set gives its own "
-                         "(default mission.ELEMENT_S); 60 reproduces the runs made before it was 40")
+    add_element_s(ap)  # every set's, unless the set gives its own
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", default=None)
     ap.add_argument("--one", nargs=2, help=argparse.SUPPRESS)
@@ -152,8 +150,7 @@ def main(argv=None):
         ap.error(f"--sets: unknown {', '.join(unknown)}; choose from {', '.join(SETS)}")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     todo = [(n, s) for s in seeds for n in names]
-    if args.element_s is not None and not (args.element_s > 0 and args.n_time is None):
-        ap.error("--element-s: give positive seconds, and not with --n-time")
+    element_s_of(ap, args)
     grid = "default grid" if args.n_time is None else f"{args.n_time} elements"
     if args.element_s is not None:
         grid += f" (elements of at most {args.element_s:g} s)"

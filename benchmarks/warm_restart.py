@@ -19,7 +19,9 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(HERE, "..", "scenarios"))
+from _common import add_element_s, element_s_of  # noqa: E402
 
 
 def main():
@@ -27,11 +29,9 @@ def main():
     ap.add_argument("--time", type=float, default=2841.9, help="mission time, seconds")
     ap.add_argument("--n-samples", type=int, default=512)
     ap.add_argument("--pushes", default="1e-2,1e-8")
-    ap.add_argument("--element-s", type=float, default=None,
-                    help="longest element of the grid, seconds (default: mission.ELEMENT_S)")
+    add_element_s(ap)
     a = ap.parse_args()
-    if a.element_s is not None and not a.element_s > 0:
-        ap.error("--element-s must be positive")
+    element_s_of(ap, a)
     import paper_sand_ripples as paper
 
     from infmcm.sampling import rule_named
