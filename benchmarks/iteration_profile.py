@@ -1,7 +1,7 @@
 """Where an IPOPT iteration's time goes on a mission solve: IPOPT's own timing statistics per iteration.
 
     .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
-        [--element-s 40]
+        [--element-s 40] [--exposure-nodes scheme|ends]
 
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
 solve's mission time (``SearchMission.initial_mission_time``) on the default time grid
@@ -41,13 +41,13 @@ SIZES = ["Total number of variables", "Total number of equality constraints",
          "Number of nonzeros in Lagrangian Hessian"]
 
 
-def one(vehicles, n_samples, iterations, element_s):
+def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme"):
     import paper_sand_ripples as paper
 
     from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
     from infmcm.sampling import Sobol
 
-    mission = paper.mission(vehicles)
+    mission = paper.mission(vehicles)._copy(exposure_nodes=exposure_nodes)
     tf = mission.initial_mission_time()
     model = mission.build("min_risk", mission_time_s=tf)
     grid = default_grid(tf, element_s)
@@ -78,6 +78,8 @@ def main(argv=None):
     ap.add_argument("--n-samples", type=int, default=512)
     ap.add_argument("--iterations", type=int, default=60)
     add_element_s(ap)
+    ap.add_argument("--exposure-nodes", choices=("scheme", "ends"), default="scheme",
+                    help="the exposure integral's nodes (SearchMission(exposure_nodes=...))")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:
@@ -87,11 +89,11 @@ def main(argv=None):
 
         args.element_s = ELEMENT_S
     if args.one:
-        one(args.vehicles, args.n_samples, args.iterations, args.element_s)
+        one(args.vehicles, args.n_samples, args.iterations, args.element_s, args.exposure_nodes)
         return 0
     cmd = [sys.executable, os.path.abspath(__file__), "--one", "--vehicles", str(args.vehicles),
            "--n-samples", str(args.n_samples), "--iterations", str(args.iterations),
-           "--element-s", repr(args.element_s)]
+           "--element-s", repr(args.element_s), "--exposure-nodes", args.exposure_nodes]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     text = proc.stdout
     got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+)", text)
@@ -100,7 +102,8 @@ def main(argv=None):
         raise SystemExit(f"the profiled solve failed (exit {proc.returncode})")
     its = int(got.group(1))
     print(f"case 1, {args.vehicles} vehicle(s), fixed time {got.group(2)} s from the spiral, "
-          f"elements of at most {args.element_s:g} s, {args.n_samples} Sobol' samples, {its} IPOPT iterations")
+          f"elements of at most {args.element_s:g} s, exposure on the {args.exposure_nodes!r} nodes, "
+          f"{args.n_samples} Sobol' samples, {its} IPOPT iterations")
     for name in SIZES:
         m = re.search(re.escape(name) + r"\.*:\s+(\d+)", text)
         print(f"  {name}: {m.group(1) if m else '?'}")

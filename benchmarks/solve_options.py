@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30] [--case 1]
+        [--sets default,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
@@ -29,6 +29,9 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   max(1, the start's), default 1e4; some re-optimisations of cut plans stepped to
   dynamics violations of 10 to 600 and spent hundreds of iterations restoring them at a
   worse risk;
+- ``ends``: the mission's ``exposure_nodes`` 'ends' (the exposure integral by the
+  trapezoid on the element ends: half the kernel's time points; ``mission`` in a set
+  holds SearchMission attributes, set on every stage);
 - ``e60``, ``e30``: ``element_s`` 60 or 30 (the default grid's longest element, seconds;
   the default is ``mission.ELEMENT_S`` = 40; 60 was the default before): on one vehicle
   the mission time sets the elements (max(40, ceil(T / element_s))), on two the floor of
@@ -74,6 +77,7 @@ SETS = {
     "theta01": {"warm_options": {"theta_max_fact": 0.1}},
     "e60": {"element_s": 60.0},
     "e30": {"element_s": 30.0},
+    "ends": {"mission": {"exposure_nodes": "ends"}},
 }
 
 
@@ -87,7 +91,11 @@ def one(name, seed, n_time, n_samples, vehicles, case_name="1", element_s=None):
     case = scenario.build(case_name, **options)
     if case.mission.risk != RISK:
         raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
-    case.solve_options.update(SETS[name])
+    opts = dict(SETS[name])
+    changes = opts.pop("mission", None)  # SearchMission attributes, on every stage
+    if changes:
+        case.stages = [st._copy(**changes) for st in case.stages]
+    case.solve_options.update(opts)
     outcome = case.run(progress=False, log=None)
     rec = outcome_record(SCENARIO, outcome, options)
     upper = rec["risk_validated_ci95"][1] if rec["risk_validated_ci95"] else None

@@ -89,7 +89,7 @@ class Results:
         for p in m.random_parameters:
             points[p] = tr.samples[p].points
             weights[p] = tr.samples[p].weights
-        grid = Grid(params, points, weights)
+        grid = Grid(params, points, weights, {p: tr.quad_ends[p] for p in m.infinite_parameters})
         values, derivs = {}, {}
         for comp, pv in tr.vars.items():
             if isinstance(comp, Parameter):

@@ -81,11 +81,23 @@ class Measure(Expr):
         return self._params
 
 
-class Integral(Measure):
-    """``integral(body, tau)``: the integral of body over the interval of ``tau``."""
+#: Quadrature nodes of a time integral, see :func:`integral`.
+INTEGRAL_NODES = ("scheme", "ends")
 
-    __slots__ = ()
+
+class Integral(Measure):
+    """``integral(body, tau)``: the integral of body over the interval of ``tau``;
+    ``nodes`` says at which grid points (see :func:`integral`)."""
+
+    __slots__ = ("nodes",)
     symbol = "integral"
+
+    def __init__(self, body, parameter, form="auto", name=None, nodes="scheme"):
+        super().__init__(body, parameter, form, name)
+        if nodes not in INTEGRAL_NODES:
+            raise ModelError(f"integral nodes {nodes!r}: choose 'scheme' (the time scheme's own "
+                             "quadrature) or 'ends' (the trapezoid on the element ends)")
+        self.nodes = nodes
 
 
 class Expectation(Measure):
@@ -95,11 +107,17 @@ class Expectation(Measure):
     symbol = "expect"
 
 
-def integral(body, parameter, form="auto", name=None) -> Integral:
+def integral(body, parameter, form="auto", name=None, nodes="scheme") -> Integral:
     """The integral of ``body`` over the interval of the InfiniteParameter ``parameter``.
 
     ``form`` is ``"auto"``, ``"expand"`` or ``"lift"`` (see :class:`MeasureForm`);
     ``name`` labels lifted auxiliary variables and per-sample tables.
+    ``nodes``: ``"scheme"`` (default) sums over the grid with the time scheme's own
+    weights (:mod:`infmcm.transcribe.quadrature`: on Radau collocation every collocation
+    point of an element); ``"ends"`` by the trapezoid on the element ends only, a
+    coarser rule (second order; on Radau with 2 points, 1 node an element instead of 2)
+    whose gain is in a measure kernel: its inputs, and the dense Hessian block over
+    them, are the nodes' (:mod:`infmcm.transcribe.kernels`).
     """
     if isinstance(parameter, RandomParameter):
         raise ModelError(
@@ -111,7 +129,7 @@ def integral(body, parameter, form="auto", name=None) -> Integral:
             f"integral over {parameter!r}: the measure parameter must be an "
             "InfiniteParameter of the model"
         )
-    return Integral(body, parameter, form, name)
+    return Integral(body, parameter, form, name, nodes)
 
 
 def expect(body, parameter, form="auto", name=None) -> Expectation:

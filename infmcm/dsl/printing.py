@@ -44,7 +44,8 @@ def to_text(node) -> str:
         return f"{num}{node.variable.label}/{denom}"
     if isinstance(node, Integral):
         p = node.parameter
-        return f"integral[{p.label} in {p.domain}]({to_text(node.body)})"
+        where = f"{p.label} in {p.domain}" + (", element ends" if node.nodes == "ends" else "")
+        return f"integral[{where}]({to_text(node.body)})"
     if isinstance(node, Expectation):
         return f"E[{node.parameter.label}]({to_text(node.body)})"
     if isinstance(node, Call):

@@ -25,6 +25,7 @@ import numpy as np
 from ..dsl import (Constraint, InfiniteModel, InfiniteParameter, InfiniteVar, Interval,
                    Objective, Parameter, RandomParameter, Uniform, Var, cos, deriv, exp, expect,
                    integral, sin)
+from ..dsl.measures import INTEGRAL_NODES
 from ..errors import ModelError
 from ..sampling import MonteCarlo, SampleRule, Sobol
 from ..transcribe.options import Collocation
@@ -202,11 +203,19 @@ class SearchMission:
     would repeat the sum for every sample), but each variable is one more input of the
     kernel (5 instead of 3 per vehicle and time point with two zones; the dense Hessian
     block grows with the square).
+
+    ``exposure_nodes`` says where the exposure integral is summed (``integral(...,
+    nodes=...)``): 'scheme' (default), at every Radau point with the collocation weights;
+    'ends', by the trapezoid on the element ends, half the kernel's time points (the
+    dynamics keep their collocation): an iteration costs well under half, the
+    in-sample risk is a coarser estimate, and the validation, on its own finer grid,
+    says by how much (README, Exposure quadrature).
     """
 
     def __init__(self, area=None, vehicles=None, sensor=None, seafloor=None, risk=0.1,
                  length_unit_m=100.0, heading_bound=6 * math.pi, tf_bounds=(60.0, 36000.0),
-                 name="search-mission", steering="nomoto", guess="spiral", ripples="inline"):
+                 name="search-mission", steering="nomoto", guess="spiral", ripples="inline",
+                 exposure_nodes="scheme"):
         self.area = area if area is not None else BoxArea()
         self.vehicles = tuple(vehicles) if vehicles is not None else (NomotoVehicle(),)
         if not self.vehicles:
@@ -247,6 +256,10 @@ class SearchMission:
             raise ModelError(f"SearchMission ripples = {ripples!r}: choose one of "
                              f"{', '.join(map(repr, RIPPLES))}")
         self.ripples = ripples
+        if exposure_nodes not in INTEGRAL_NODES:
+            raise ModelError(f"SearchMission exposure_nodes = {exposure_nodes!r}: choose one of "
+                             f"{', '.join(map(repr, INTEGRAL_NODES))}")
+        self.exposure_nodes = exposure_nodes
 
     # ------------------------------------------------------------------ the model
     def heading_bounds(self, v: NomotoVehicle):
@@ -341,7 +354,8 @@ class SearchMission:
         # The exposure (expected number of detections) is integral_0^T gamma dt =
         # integral_0^1 T gamma dtau; keeping T inside the integral gives the lifted
         # exposures their natural scale and keeps d exp(-E)/dE in [-1, 0].
-        risk = expect(exp(-integral(m.tf * gamma, m.tau, name="exposure")), m.w, name="risk")
+        risk = expect(exp(-integral(m.tf * gamma, m.tau, name="exposure", nodes=self.exposure_nodes)),
+                      m.w, name="risk")
         m.risk_expr = risk
         if mode == "min_time":
             m.risk = Constraint(risk <= self.risk)
@@ -639,7 +653,8 @@ class SearchMission:
         args = dict(area=self.area, vehicles=self.vehicles, sensor=self.sensor,
                     seafloor=self.seafloor, risk=self.risk, length_unit_m=self.length_unit_m,
                     heading_bound=self.heading_bound, tf_bounds=self.tf_bounds, name=self.name,
-                    steering=self.steering, guess=self.guess, ripples=self.ripples)
+                    steering=self.steering, guess=self.guess, ripples=self.ripples,
+                    exposure_nodes=self.exposure_nodes)
         args.update(changes)
         out = SearchMission(**args)
         out.__dict__.update({k: v for k, v in self.__dict__.items() if k not in out.__dict__})

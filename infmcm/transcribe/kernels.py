@@ -445,7 +445,9 @@ def build_kernel_block(t, measure, name):
     tau, w = integ.parameter, measure.parameter
     grid = t.grid[tau]
     times = np.asarray(t.points[tau], dtype=float)
-    kernel = IntegralExpectationKernel(measure, integ, z, thetas, times, t.quad[tau],
+    from .pyomo_model import integral_weights
+
+    kernel = IntegralExpectationKernel(measure, integ, z, thetas, times, integral_weights(t, integ),
                                        t.samples[w].points, t.samples[w].weights)
     inputs, u0 = [], []
     kept = [g for g, k in zip(grid, kernel.keep) if k]

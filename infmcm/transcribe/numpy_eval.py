@@ -33,15 +33,27 @@ class Grid:
     """Supports of the infinite parameters: points and weights, one axis each.
 
     ``points[p]`` is (N,) for an interval parameter, (M, d) for a random one;
-    ``weights[p]`` (N,) or (M,) are its quadrature or sample weights.
+    ``weights[p]`` (N,) or (M,) are its quadrature or sample weights; ``end_weights[p]``
+    an interval parameter's trapezoid on its element ends (``integral(...,
+    nodes="ends")``), where known.
     """
 
-    def __init__(self, parameters, points, weights):
+    def __init__(self, parameters, points, weights, end_weights=None):
         self.parameters = list(parameters)
         self.axis = {id(p): i for i, p in enumerate(self.parameters)}
         self.points = {id(p): np.asarray(points[p], dtype=float) for p in self.parameters}
         self.weights = {id(p): np.asarray(weights[p], dtype=float) for p in self.parameters}
+        self.end_weights = {id(p): np.asarray(w, dtype=float) for p, w in (end_weights or {}).items()}
         self.ndim = len(self.parameters)
+
+    def weights_of(self, measure) -> np.ndarray:
+        """The weights ``measure`` sums with on its parameter's axis."""
+        p = measure.parameter
+        if isinstance(measure, Integral) and measure.nodes == "ends":
+            if id(p) not in self.end_weights:
+                raise ModelError(f"no element-end weights for '{measure}' on this grid")
+            return self.end_weights[id(p)]
+        return self.weights[id(p)]
 
     def size(self, p) -> int:
         return self.points[id(p)].shape[0]
@@ -157,7 +169,7 @@ class NumpyEvaluator:
             p = node.parameter
             ax = g.axis[id(p)]
             body = self.eval(node.body)
-            w = g.along(p, g.weights[id(p)])
+            w = g.along(p, g.weights_of(node))
             return np.sum(body * w, axis=ax, keepdims=True)
         raise ModelError(f"cannot evaluate {type(node).__name__} with numpy")
 

@@ -51,6 +51,7 @@ class Transcription:
     grid: dict = field(default_factory=dict)  #: InfiniteParameter -> sorted points (Pyomo's)
     points: dict = field(default_factory=dict)  #: InfiniteParameter -> exact positions of grid
     quad: dict = field(default_factory=dict)  #: InfiniteParameter -> quadrature weights
+    quad_ends: dict = field(default_factory=dict)  #: InfiniteParameter -> trapezoid on element ends
     samples: dict = field(default_factory=dict)  #: RandomParameter -> Samples
     vars: dict = field(default_factory=dict)  #: Var / InfiniteVar / Parameter -> Pyomo
     derivs: dict = field(default_factory=dict)  #: (var, wrt) key -> DerivativeVar
@@ -196,6 +197,7 @@ def discretise(t: Transcription):
         t.points[p] = exact
         t._positions[p] = dict(zip(pts, exact.tolist()))
         t.quad[p] = quadrature.weights(exact, elements, opt)
+        t.quad_ends[p] = quadrature.end_weights(exact, elements)
 
 
 def _start_function(start, var):
@@ -401,7 +403,7 @@ class PyomoWriter:
     def expand(self, node: Measure, env: dict):
         p = node.parameter
         if isinstance(node, Integral):
-            pairs = [(w, x) for w, x in zip(self.t.quad[p], self.t.grid[p]) if w != 0.0]
+            pairs = [(w, x) for w, x in zip(integral_weights(self.t, node), self.t.grid[p]) if w != 0.0]
         else:
             pairs = list(zip(self.t.samples[p].weights, range(self.t.samples[p].n)))
         terms = []
@@ -412,13 +414,19 @@ class PyomoWriter:
         return pyo.quicksum(terms)
 
 
+def integral_weights(t, integ):
+    """The quadrature weights of the Integral ``integ`` on its parameter's grid."""
+    p = integ.parameter
+    return t.quad_ends[p] if integ.nodes == "ends" else t.quad[p]
+
+
 def _kernel_size(t):
     def size(measure):
         found = kernels.match(measure)
         if found is None:
             return None
         integ = found[0]
-        n_t = int(np.count_nonzero(t.quad[integ.parameter]))
+        n_t = int(np.count_nonzero(integral_weights(t, integ)))
         return n_t * t.samples[measure.parameter].n
     return size
 

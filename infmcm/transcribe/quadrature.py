@@ -12,7 +12,9 @@ For an element [a, b] of length h the scheme's own nodes carry the weights:
   degree 2 ncp - 1; element ends get weight 0.
 
 So ``integral(g, tau)`` equals what the scheme would give for a state ``z' = g``
-(except for central differences, see above).
+(except for central differences, see above). ``integral(g, tau, nodes="ends")`` takes
+:func:`end_weights` instead: the trapezoid on the element ends, h/2 at each end of an
+element, whatever the scheme (on a finite-difference grid the same as central).
 
 Pyomo.DAE stores collocation points rounded to 6 decimals, but its collocation equations
 use the exact roots: :func:`scheme_points` recovers the exact positions, at which the
@@ -82,4 +84,18 @@ def weights(points, elements, option) -> np.ndarray:
             sel = np.nonzero((pts > a + tol) & (pts < b - tol))[0]
         local = (pts[sel] - a) / h
         w[sel] += h * interpolatory_weights(local)
+    return w
+
+
+def end_weights(points, elements) -> np.ndarray:
+    """Trapezoid weights on the element ends among ``points`` (0 at the other points)."""
+    pts = np.asarray(points, dtype=float)
+    ends = np.asarray(elements, dtype=float)
+    w = np.zeros_like(pts)
+    for a, b in zip(ends[:-1], ends[1:]):
+        for e in (a, b):
+            k = int(np.argmin(np.abs(pts - e)))
+            if not abs(pts[k] - e) <= 1e-9 * max(1.0, abs(e)):
+                raise AssertionError(f"element end {e} is not a grid point")
+            w[k] += 0.5 * (b - a)
     return w

@@ -395,6 +395,7 @@ def test_initial_track_arms_of_two_vehicles_are_distinct():
         (dict(tf_bounds=None), "tf_bounds"),
         (dict(tf_bounds=(60.0, "long")), "tf_bounds"),
         (dict(heading_bound=0.0), "heading_bound"),
+        (dict(exposure_nodes="midpoints"), "exposure_nodes = 'midpoints'.*'scheme', 'ends'"),
     ],
 )
 def test_bad_mission_input_raises_model_error_naming_the_field(kwargs, pattern):
@@ -435,6 +436,27 @@ def test_build_names_the_risk_constraint_and_one_state_set_per_vehicle(capsys):
     assert "psi1(tau) in [-18.8496, 18.8496]" in text
     assert "psi2(tau) in [-15.708, 21.9911]" in text
     assert "u1(tau) in [-0.523599, 0.523599]" in text
+
+
+def test_exposure_on_element_ends_halves_the_kernel_inputs_and_survives_copies(capsys):
+    """exposure_nodes='ends': the exposure integral by the trapezoid on the element ends,
+    so the risk kernel sees the element ends only (3 inputs each: x, y, psi) while the
+    dynamics keep every collocation point; with_seafloor and _copy carry the choice."""
+    ends = SearchMission(exposure_nodes="ends")
+    assert SearchMission().exposure_nodes == "scheme"
+    assert ends.with_seafloor(paper_seafloor()).exposure_nodes == "ends"
+    print(ends.build())
+    assert "integral[tau in [0, 1], element ends](tf*" in capsys.readouterr().out
+    time = Collocation(nfe=4, ncp=2)
+    sizes = {}
+    for mission in (SearchMission(), ends):
+        tr = transcribe(mission.build("min_risk", mission_time_s=600.0), time=time,
+                        samples=MonteCarlo(8), measure_form="kernel")
+        (_, _, kernel), = tr.kernels.values()
+        sizes[mission.exposure_nodes] = (kernel.N, kernel.n, len(tr.grid[tr.model.tau]))
+    # 9 grid points (0 and 2 Radau points in each of 4 elements); Radau weighs the 8
+    # collocation points, the trapezoid the 5 element ends
+    assert sizes == {"scheme": (8, 24, 9), "ends": (5, 15, 9)}
 
 
 def test_build_with_lifted_ripples_gives_each_vehicle_its_ripple_variable(capsys):

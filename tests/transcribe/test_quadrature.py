@@ -157,3 +157,58 @@ def test_expectation_of_exp_of_integral_closed_form(form):
                   measure_form=form, progress=False)
     exact = 2 * (math.exp(-a / 2) - math.exp(-b / 2)) / (b - a)
     assert res.objective == pytest.approx(exact, rel=1e-12)
+
+
+# ---------------------------------------------------------------------- nodes="ends"
+@pytest.mark.parametrize("opt", [im.Collocation(3, 2), im.Collocation(4, 3, "legendre"),
+                                 im.FiniteDifference(3, "backward")],
+                         ids=lambda v: v.describe())
+def test_element_end_nodes_are_the_trapezoid_on_the_element_ends(opt):
+    """nodes="ends": weight h/2 at each end of an element (summed where two meet), 0 at
+    the collocation points inside; exact for linear functions, not for t^2."""
+    m, tr = _grid(opt, -1.0, 2.5)
+    ends = np.asarray(tr.sets[m.tau].get_finite_elements(), dtype=float)
+    pts = tr.points[m.tau]
+    w = tr.quad_ends[m.tau]
+    h = np.diff(ends)
+    expect = np.zeros(len(pts))
+    for k, e in enumerate(ends):
+        j = int(np.argmin(np.abs(pts - e)))
+        expect[j] = (h[k - 1] / 2 if k > 0 else 0.0) + (h[k] / 2 if k < len(h) else 0.0)
+    np.testing.assert_allclose(w, expect, rtol=1e-12, atol=1e-15)
+    assert w @ pts == pytest.approx(_moment(1, -1.0, 2.5), rel=1e-12)
+    assert abs(w @ pts**2 - _moment(2, -1.0, 2.5)) > 1e-3  # second order, not exact
+
+
+def test_integral_with_end_nodes_in_a_model_and_in_a_kernel():
+    """integral(..., nodes="ends") sums the trapezoid over the element ends in every form:
+    expanded, and as a measure kernel, whose inputs are then the end points only."""
+    from infmcm.dsl.measures import Integral
+    from infmcm.errors import ModelError
+
+    m = im.InfiniteModel("ends")
+    m.tau = im.InfiniteParameter(im.Interval(0, 2))
+    m.w = im.RandomParameter(im.Uniform(0.5, 1.5))
+    m.x = im.InfiniteVar(m.tau)
+    m.c = im.Constraint(m.x == m.tau**2)
+    ends_int = im.integral(m.x, m.tau, nodes="ends")
+    assert isinstance(ends_int, Integral) and "element ends" in str(ends_int)
+    assert "element ends" not in str(im.integral(m.x, m.tau))
+    with pytest.raises(ModelError, match="integral nodes 'middle'.*'scheme'.*'ends'"):
+        im.integral(m.x, m.tau, nodes="middle")
+    m.obj = im.Objective(im.expect(im.exp(-m.w * ends_int), m.w))
+    opt = im.Collocation(5, 2)
+    res = m.solve(time=opt, samples=_gauss_samples(6, 0.5, 1.5), progress=False)
+    # the trapezoid of t^2 on 5 equal elements of [0, 2]: 8/3 + (2/5)^2 * 2 / 6
+    trap = 8 / 3 + (2 / 5) ** 2 * 2 / 6
+    assert res.value(ends_int) == pytest.approx(trap, rel=1e-9)
+    assert res.value(im.integral(m.x, m.tau)) == pytest.approx(8 / 3, rel=1e-9)  # Radau: exact
+    w = res.supports(m.w)[:, 0]
+    sw = _gauss_samples(6, 0.5, 1.5).weights
+    assert res.objective == pytest.approx(float(sw @ np.exp(-w * trap)), rel=1e-9)
+    # the same measure as a kernel: 6 inputs (the element ends), the same value
+    tr = transcribe(m, time=opt, samples=_gauss_samples(6, 0.5, 1.5), measure_form="kernel",
+                    warm_start=res)
+    (_, out, kernel), = tr.kernels.values()
+    assert kernel.N == 6 and kernel.n == 6
+    assert kernel.value(out.parent_block().get_external_model()._u) == pytest.approx(res.objective, rel=1e-9)
