@@ -1,7 +1,8 @@
 """The ``infmcm`` command line.
 
     infmcm list SCENARIO.py
-    infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N | --element-s S] [--n-samples M]
+    infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N | --element-s S]
+               [--exposure-nodes scheme|ends] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
                [--meet tighten|relax|none] [--rule sobol|halton|lattice|mc]
                [--out DIR] [--json FILE] [--quiet]
@@ -89,6 +90,10 @@ def _parser():
     run.add_argument("--element-s", type=_seconds,
                      help="without --n-time: the longest element of the time grid, seconds "
                           "(SearchMission.solve(element_s=...); default infmcm.mcm.mission.ELEMENT_S)")
+    run.add_argument("--exposure-nodes", choices=("scheme", "ends"),
+                     help="where the exposure integral is summed: 'scheme' (every collocation "
+                          "point) or 'ends' (the trapezoid on the element ends: half the kernel's "
+                          "time points); SearchMission(exposure_nodes=...), default the scenario's")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
     run.add_argument("--seed", type=int)
     run.add_argument("--strategy", choices=STRATEGIES,
@@ -255,6 +260,7 @@ def main(argv=None) -> int:
                               "element, the number following the mission time), not both")
         options = {k: v for k, v in (("vehicles", args.vehicles), ("n_time", args.n_time),
                                      ("element_s", args.element_s),
+                                     ("exposure_nodes", args.exposure_nodes),
                                      ("n_samples", args.n_samples), ("seed", args.seed),
                                      ("strategy", args.strategy), ("meet", args.meet),
                                      ("rule", args.rule))

@@ -60,16 +60,16 @@ def fleet(n):
                           turn_rate_max_deg_s=TURN_RATE_MAX_DEG_S) for k in range(n)]
 
 
-def mission(vehicles=1, seafloor=None, label=""):
+def mission(vehicles=1, seafloor=None, label="", exposure_nodes="scheme"):
     out = SearchMission(area=BoxArea((5.0, 5.0), (25.0, 25.0)), vehicles=fleet(vehicles),
                         sensor=ForwardLookingSonar(), seafloor=seafloor or SeaFloor.flat(),
-                        risk=0.10, name=f"paper-{vehicles}v")
+                        risk=0.10, name=f"paper-{vehicles}v", exposure_nodes=exposure_nodes)
     out.stage_label = label
     return out
 
 
 def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorten",
-          max_steps=8, meet="tighten", rule="sobol", element_s=None):
+          max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None):
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
     # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
@@ -78,7 +78,8 @@ def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorte
     if element_s is not None:  # else SearchMission.solve's default (mission.ELEMENT_S)
         options["element_s"] = float(element_s)
     ref = PAPER.get(vehicles, {}).get(case, {})
-    case1 = Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor")],
+    nodes = {} if exposure_nodes is None else {"exposure_nodes": exposure_nodes}
+    case1 = Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor", **nodes)],
                  solve_options=options, reference=PAPER.get(vehicles, {}).get("1", {}))
     if case == "1":
         return case1
@@ -88,7 +89,7 @@ def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorte
     if case == "3":
         # the widest window from the spiral at a long mission time, one warm-started
         # solve per narrower window at that time, the paper's 0.1 rad searching the time
-        stages = [mission(vehicles, paper_seafloor(window_rad=w), label=f"ripple window {w} rad")
+        stages = [mission(vehicles, paper_seafloor(window_rad=w), label=f"ripple window {w} rad", **nodes)
                   for w in CONTINUATION]
         return continuation_case("3", CASES["3"], stages, options, CONTINUATION_TIME_FACTOR, ref)
     raise KeyError(case)

@@ -59,16 +59,16 @@ def seafloor(window_rad=0.1):
                                 for v, a in ZONES))
 
 
-def mission(vehicles=N_VEHICLES, floor=None, label=""):
+def mission(vehicles=N_VEHICLES, floor=None, label="", exposure_nodes="scheme"):
     out = SearchMission(area=PolygonArea(AREA), vehicles=fleet(vehicles),
                         sensor=ForwardLookingSonar(), seafloor=floor or SeaFloor.flat(),
-                        risk=RISK, name=f"quadrilateral-{vehicles}v")
+                        risk=RISK, name=f"quadrilateral-{vehicles}v", exposure_nodes=exposure_nodes)
     out.stage_label = label
     return out
 
 
 def build(case, vehicles=N_VEHICLES, n_time=None, n_samples=512, seed=0, strategy="shorten",
-          max_steps=8, meet="tighten", rule="sobol", element_s=None):
+          max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None):
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
     # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
@@ -76,11 +76,13 @@ def build(case, vehicles=N_VEHICLES, n_time=None, n_samples=512, seed=0, strateg
                "samples": rule_named(rule, n_samples, seed=seed)}
     if element_s is not None:  # else SearchMission.solve's default (mission.ELEMENT_S)
         options["element_s"] = float(element_s)
+    nodes = {} if exposure_nodes is None else {"exposure_nodes": exposure_nodes}
     if case == "1":
-        return Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor")],
+        return Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor", **nodes)],
                     solve_options=options)
     if case == "2":
         # as the paper's case 3: continuation over the ripple window at a long mission time
-        stages = [mission(vehicles, seafloor(w), label=f"ripple window {w} rad") for w in CONTINUATION]
+        stages = [mission(vehicles, seafloor(w), label=f"ripple window {w} rad", **nodes)
+                  for w in CONTINUATION]
         return continuation_case("2", CASES["2"], stages, options, CONTINUATION_TIME_FACTOR)
     raise KeyError(case)

@@ -329,6 +329,7 @@ def test_parser_accepts_rule_and_rejects_a_bad_one(capsys):
     (["--rule", "mc"], {"rule": "mc"}),
     (["--rule", "lattice", "--n-samples", "64", "--seed", "4"], {"rule": "lattice", "n_samples": 64, "seed": 4}),
     (["--element-s", "60"], {"element_s": 60.0}),
+    (["--exposure-nodes", "ends"], {"exposure_nodes": "ends"}),
     ([], {}),  # not given: not passed, the scenario's default holds
 ])
 def test_cli_passes_the_rule_to_build_only_when_given(argv, options, monkeypatch, capsys):
@@ -443,6 +444,24 @@ def test_element_s_with_n_time_exits_2_naming_both(capsys):
     assert main(["run", SCENARIO, "--case", "1", "--element-s", "60", "--n-time", "4", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "--n-time" in err and "--element-s" in err and "not both" in err
+
+
+@pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
+def test_scenario_build_sets_exposure_nodes_on_every_stage(path):
+    sc = load_scenario(path)
+    for case_name in sc.CASES:
+        for given, expect in ((None, "scheme"), ("ends", "ends")):
+            case = sc.build(case_name, **({} if given is None else {"exposure_nodes": given}))
+            solved = case.track_of if case.track_of is not None else case
+            assert [st.exposure_nodes for st in solved.stages] == [expect] * len(solved.stages)
+
+
+def test_bad_exposure_nodes_exit_2_naming_the_choices(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", SCENARIO, "--case", "1", "--exposure-nodes", "mid"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--exposure-nodes" in err and "'scheme'" in err and "'ends'" in err
 
 
 @pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
