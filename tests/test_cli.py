@@ -313,16 +313,26 @@ def test_scenario_default_rule_is_the_sobol_rule_solve_would_build(path):
         sc.build("1", n_samples=100, rule="lattice")
 
 
-def test_parser_accepts_rule_and_rejects_a_bad_one(capsys):
+def test_parser_accepts_the_rules_and_exposure_nodes():
     parse = _parser().parse_args
     for name in ("sobol", "halton", "lattice", "mc"):
         assert parse(["run", SCENARIO, "--case", "1", "--rule", name]).rule == name
     assert parse(["run", SCENARIO, "--case", "1"]).rule is None
+    for name in ("scheme", "ends"):
+        assert parse(["run", SCENARIO, "--case", "1", "--exposure-nodes", name]).exposure_nodes == name
+    assert parse(["run", SCENARIO, "--case", "1"]).exposure_nodes is None
+
+
+@pytest.mark.parametrize("flag, bad, choices", [
+    ("--rule", "qmc", ("sobol", "lattice")),
+    ("--exposure-nodes", "mid", ("'scheme'", "'ends'")),
+])
+def test_a_bad_choice_exits_2_naming_the_flag_and_the_choices(flag, bad, choices, capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["run", SCENARIO, "--case", "1", "--rule", "qmc"])
+        main(["run", SCENARIO, "--case", "1", flag, bad])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "--rule" in err and "invalid choice: 'qmc'" in err and "sobol" in err and "lattice" in err
+    assert flag in err and f"invalid choice: '{bad}'" in err and all(c in err for c in choices)
 
 
 @pytest.mark.parametrize("argv, options", [
@@ -454,14 +464,6 @@ def test_scenario_build_sets_exposure_nodes_on_every_stage(path):
             case = sc.build(case_name, **({} if given is None else {"exposure_nodes": given}))
             solved = case.track_of if case.track_of is not None else case
             assert [st.exposure_nodes for st in solved.stages] == [expect] * len(solved.stages)
-
-
-def test_bad_exposure_nodes_exit_2_naming_the_choices(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["run", SCENARIO, "--case", "1", "--exposure-nodes", "mid"])
-    assert exc.value.code == 2
-    err = capsys.readouterr().err
-    assert "--exposure-nodes" in err and "'scheme'" in err and "'ends'" in err
 
 
 @pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])

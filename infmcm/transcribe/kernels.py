@@ -445,9 +445,7 @@ def build_kernel_block(t, measure, name):
     tau, w = integ.parameter, measure.parameter
     grid = t.grid[tau]
     times = np.asarray(t.points[tau], dtype=float)
-    from .pyomo_model import integral_weights
-
-    kernel = IntegralExpectationKernel(measure, integ, z, thetas, times, integral_weights(t, integ),
+    kernel = IntegralExpectationKernel(measure, integ, z, thetas, times, t.integral_weights(integ),
                                        t.samples[w].points, t.samples[w].weights)
     inputs, u0 = [], []
     kept = [g for g, k in zip(grid, kernel.keep) if k]

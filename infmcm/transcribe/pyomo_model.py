@@ -63,6 +63,11 @@ class Transcription:
     _positions: dict = field(default_factory=dict)  #: InfiniteParameter -> {grid point: exact}
 
     # --------------------------------------------------------------- helpers
+    def integral_weights(self, integ):
+        """The quadrature weights of the Integral ``integ`` on its parameter's grid."""
+        p = integ.parameter
+        return self.quad_ends[p] if integ.nodes == "ends" else self.quad[p]
+
     def support_values(self, p):
         """The support values of ``p``: grid points, or sample indices."""
         if isinstance(p, InfiniteParameter):
@@ -403,7 +408,7 @@ class PyomoWriter:
     def expand(self, node: Measure, env: dict):
         p = node.parameter
         if isinstance(node, Integral):
-            pairs = [(w, x) for w, x in zip(integral_weights(self.t, node), self.t.grid[p]) if w != 0.0]
+            pairs = [(w, x) for w, x in zip(self.t.integral_weights(node), self.t.grid[p]) if w != 0.0]
         else:
             pairs = list(zip(self.t.samples[p].weights, range(self.t.samples[p].n)))
         terms = []
@@ -414,19 +419,13 @@ class PyomoWriter:
         return pyo.quicksum(terms)
 
 
-def integral_weights(t, integ):
-    """The quadrature weights of the Integral ``integ`` on its parameter's grid."""
-    p = integ.parameter
-    return t.quad_ends[p] if integ.nodes == "ends" else t.quad[p]
-
-
 def _kernel_size(t):
     def size(measure):
         found = kernels.match(measure)
         if found is None:
             return None
         integ = found[0]
-        n_t = int(np.count_nonzero(integral_weights(t, integ)))
+        n_t = int(np.count_nonzero(t.integral_weights(integ)))
         return n_t * t.samples[measure.parameter].n
     return size
 

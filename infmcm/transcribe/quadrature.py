@@ -92,10 +92,8 @@ def end_weights(points, elements) -> np.ndarray:
     pts = np.asarray(points, dtype=float)
     ends = np.asarray(elements, dtype=float)
     w = np.zeros_like(pts)
+    index = {p: i for i, p in enumerate(pts.tolist())}  # element ends are exact grid points
     for a, b in zip(ends[:-1], ends[1:]):
-        for e in (a, b):
-            k = int(np.argmin(np.abs(pts - e)))
-            if not abs(pts[k] - e) <= 1e-9 * max(1.0, abs(e)):
-                raise AssertionError(f"element end {e} is not a grid point")
-            w[k] += 0.5 * (b - a)
+        w[index[a]] += 0.5 * (b - a)
+        w[index[b]] += 0.5 * (b - a)
     return w
