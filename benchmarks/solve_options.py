@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends] [--case 1]
+        [--sets default,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends,ends30] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
@@ -32,6 +32,9 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``ends``: the mission's ``exposure_nodes`` 'ends' (the exposure integral by the
   trapezoid on the element ends: half the kernel's time points; ``mission`` in a set
   holds SearchMission attributes, set on every stage);
+- ``ends30``: ``ends`` on elements of at most 30 s (``element_s`` 30): a third more
+  element ends than 40 s elements give, fewer kernel time points than the scheme's
+  nodes on 40 s elements (96 against 144 at 2841.90 s);
 - ``e60``, ``e30``: ``element_s`` 60 or 30 (the default grid's longest element, seconds;
   the default is ``mission.ELEMENT_S`` = 40; 60 was the default before): on one vehicle
   the mission time sets the elements (max(40, ceil(T / element_s))), on two the floor of
@@ -78,6 +81,7 @@ SETS = {
     "e60": {"element_s": 60.0},
     "e30": {"element_s": 30.0},
     "ends": {"mission": {"exposure_nodes": "ends"}},
+    "ends30": {"mission": {"exposure_nodes": "ends"}, "element_s": 30.0},
 }
 
 

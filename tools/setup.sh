@@ -4,8 +4,9 @@
 #       make, python3-dev (headers, for pip's source build of qmctoolscl) and
 #       python3-venv where missing;
 #   (b) the virtual environment .venv (Python >= 3.11);
-#   (c) pip install -e '.[test]' (skipped while .venv/.infmcm-installed is newer than
-#       pyproject.toml);
+#   (c) pip install -e '.[test]' with the pinned versions of tools/constraints.txt
+#       (skipped while .venv/.infmcm-installed is newer than pyproject.toml and the
+#       constraints);
 #   (d) python -m infmcm.toolchain: builds PyNumero's ASL library and infmcm's external
 #       function library where missing, then checks that cyipopt solves with them.
 set -euo pipefail
@@ -74,11 +75,11 @@ fi
 
 # ---- (c) install the package ---------------------------------------------------------
 stamp=.venv/.infmcm-installed
-if [ -f "$stamp" ] && [ "$stamp" -nt pyproject.toml ]; then
-    say "(c) package installed (stamp $stamp newer than pyproject.toml)"
+if [ -f "$stamp" ] && [ "$stamp" -nt pyproject.toml ] && [ "$stamp" -nt tools/constraints.txt ]; then
+    say "(c) package installed (stamp $stamp newer than pyproject.toml and tools/constraints.txt)"
 else
-    say "(c) pip install -e '.[test]'"
-    .venv/bin/python -m pip install --disable-pip-version-check -q -e '.[test]'
+    say "(c) pip install -e '.[test]' -c tools/constraints.txt"
+    .venv/bin/python -m pip install --disable-pip-version-check -q -e '.[test]' -c tools/constraints.txt
     touch "$stamp"
 fi
 
