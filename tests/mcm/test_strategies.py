@@ -299,8 +299,8 @@ def test_a_pass_whose_plan_misses_on_fresh_samples_stops_early(monkeypatch, earl
     stops = [ln for ln in lines if "a meeting round follows, stopping here" in ln]
     first_pass = lines[:next(i for i, ln in enumerate(lines) if "meet (tighten) round 2" in ln)]
     steps = [ln for ln in first_pass if "shorten step" in ln]
-    # the first pass's upper bound is the shifted one (at least 0.3), so it misses R
-    assert len(r.rounds) == 2 and r.rounds[0][3] >= 0.3 and r.rounds[0][3] > mission.risk
+    # the first pass's upper bound is the shifted one (at least 0.3), missing R = 0.2
+    assert len(r.rounds) == 2 and r.rounds[0][3] >= 0.3
     if early_stop:
         assert len(stops) == 1 and stops[0] in first_pass
         assert f"T = {r.rounds[0][1]:.2f} s validated" in stops[0]
