@@ -7,9 +7,11 @@ import subprocess
 
 
 def one_thread_env():
-    """The environment for a child run: one BLAS/OpenMP thread unless already set."""
+    """The environment for a child run: one BLAS/OpenMP thread, and one numba thread for
+    the measure kernels, unless already set (so that two runs at a time share the two
+    cores one each)."""
     env = dict(os.environ)
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         env.setdefault(var, "1")
     return env
 

@@ -1,19 +1,23 @@
 """Where an IPOPT iteration's time goes on a mission solve: IPOPT's own timing statistics per iteration.
 
     .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
-        [--element-s 40] [--exposure-nodes scheme|ends]
+        [--element-s 40] [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs]
 
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
 solve's mission time (``SearchMission.initial_mission_time``) on the default time grid
 (elements of at most ``--element-s`` seconds, default ``mission.ELEMENT_S``),
-from the spiral, the risk as a kernel whatever the grid, runs IPOPT for ``--iterations``
-iterations (the solve's default options
-otherwise) with ``print_timing_statistics`` in a subprocess, and prints IPOPT's problem
-size and its timing entries in milliseconds per iteration: the function evaluations
+from the spiral, the risk as a kernel whatever the grid, runs IPOPT for at most
+``--iterations`` iterations (the solve's default options otherwise; 1500, the default
+limit, lets it converge: the status and the minimised risk are printed) with
+``print_timing_statistics`` in a subprocess, and prints IPOPT's problem size and its
+timing entries in milliseconds per iteration: the function evaluations
 (the measure kernel's grey box is evaluated in the "equality constraint Jacobian" call,
 which asks for its gradient first, and its Hessian in "Lagrangian Hessian") against the
-linear algebra (``PDSystemSolverTotal``: MUMPS on the KKT system). Then it times the
+linear algebra (``PDSystemSolverTotal``: MUMPS on the KKT system). IPOPT's entries are
+CPU seconds of the whole process: where the kernel runs on numba's threads they count
+each thread, so the wall-clock seconds per iteration are printed too. Then it times the
 kernel's own ``evaluate`` (value, gradient, structured Hessian) at the start point.
+``--kernel-states``: the solve's ``kernel_states`` (default 'inputs').
 Set ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` for one BLAS thread. Not part of the
 test run (about 10 s).
 """
@@ -41,7 +45,7 @@ SIZES = ["Total number of variables", "Total number of equality constraints",
          "Number of nonzeros in Lagrangian Hessian"]
 
 
-def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme"):
+def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", kernel_states="inputs"):
     import paper_sand_ripples as paper
 
     from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
@@ -52,14 +56,17 @@ def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme"):
     model = mission.build("min_risk", mission_time_s=tf)
     grid = default_grid(tf, element_s)
     samples = Sobol(n_samples, seed=0)
-    res = model.solve(time=grid, samples=samples, measure_form="kernel", progress=False, check=False, tee=True,
+    res = model.solve(time=grid, samples=samples, measure_form="kernel", kernel_states=kernel_states,
+                      progress=False, check=False, tee=True,
                       options={**IPOPT_OPTIONS, "max_iter": iterations,
                                "print_timing_statistics": "yes", "print_level": 5})
-    print(f"PROFILE_RESULT iterations={res.iterations} mission_time_s={tf:.2f}", flush=True)
+    wall = 1e3 * res.seconds["ipopt_iterations"] / max(1, res.iterations)
+    print(f"PROFILE_RESULT iterations={res.iterations} mission_time_s={tf:.2f} wall_ms={wall:.1f} "
+          f"status={res.ipopt_status} risk={res.objective:.6f}", flush=True)
     # the kernel alone at the start values
     from infmcm.transcribe.pyomo_model import transcribe
 
-    tr = transcribe(model, time=grid, samples=samples, measure_form="kernel")
+    tr = transcribe(model, time=grid, samples=samples, measure_form="kernel", kernel_states=kernel_states)
     (_, out, kernel), = tr.kernels.values()
     u = out.parent_block().get_external_model()._u.copy()
     times = []
@@ -80,6 +87,8 @@ def main(argv=None):
     add_element_s(ap)
     ap.add_argument("--exposure-nodes", choices=("scheme", "ends"), default="scheme",
                     help="the exposure integral's nodes (SearchMission(exposure_nodes=...))")
+    ap.add_argument("--kernel-states", choices=("inputs", "integrated"), default="inputs",
+                    help="the solve's kernel_states (integrated: x, y formed inside the kernel)")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:
@@ -89,33 +98,37 @@ def main(argv=None):
 
         args.element_s = ELEMENT_S
     if args.one:
-        one(args.vehicles, args.n_samples, args.iterations, args.element_s, args.exposure_nodes)
+        one(args.vehicles, args.n_samples, args.iterations, args.element_s, args.exposure_nodes,
+            args.kernel_states)
         return 0
     cmd = [sys.executable, os.path.abspath(__file__), "--one", "--vehicles", str(args.vehicles),
            "--n-samples", str(args.n_samples), "--iterations", str(args.iterations),
-           "--element-s", repr(args.element_s), "--exposure-nodes", args.exposure_nodes]
+           "--element-s", repr(args.element_s), "--exposure-nodes", args.exposure_nodes,
+           "--kernel-states", args.kernel_states]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     text = proc.stdout
-    got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+)", text)
+    got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+) wall_ms=([\d.]+) "
+                    r"status=(\S+) risk=([\d.eE+-]+)", text)
     if proc.returncode != 0 or got is None:
         sys.stderr.write(text[-3000:] + proc.stderr[-3000:])
         raise SystemExit(f"the profiled solve failed (exit {proc.returncode})")
     its = int(got.group(1))
     print(f"case 1, {args.vehicles} vehicle(s), fixed time {got.group(2)} s from the spiral, "
           f"elements of at most {args.element_s:g} s, exposure on the {args.exposure_nodes!r} nodes, "
-          f"{args.n_samples} Sobol' samples, {its} IPOPT iterations")
+          f"{args.n_samples} Sobol' samples, kernel_states {args.kernel_states!r}: {got.group(4)} after "
+          f"{its} IPOPT iterations, risk {got.group(5)}, {got.group(3)} ms an iteration (wall clock)")
     for name in SIZES:
         m = re.search(re.escape(name) + r"\.*:\s+(\d+)", text)
         print(f"  {name}: {m.group(1) if m else '?'}")
     stats = text.split("Timing Statistics:", 1)[-1]
-    print(f"{'IPOPT entry':<34} {'CPU s':>8} {'ms / iteration':>15}")
+    print(f"{'IPOPT entry':<34} {'CPU s':>8} {'CPU ms / iteration':>19}")
     for name, indent in ENTRIES:
         m = re.search(r"^\s*" + re.escape(name) + r"\.*:\s+([\d.]+)", stats, flags=re.M)
         if m is None:
             print(f"{'  ' * indent + name:<34} {'?':>8}")
             continue
         s = float(m.group(1))
-        print(f"{'  ' * indent + name:<34} {s:>8.3f} {1e3 * s / its:>15.1f}")
+        print(f"{'  ' * indent + name:<34} {s:>8.3f} {1e3 * s / its:>19.1f}")
     print("(IPOPT's entries overlap: UpdateBarrierParameter and CheckConvergence hold linear solves "
           "and evaluations counted above)")
     k = re.search(r"PROFILE_KERNEL N=(\d+) M=(\d+) inputs=(\d+) evaluate_ms=([\d.]+)", text)

@@ -8,8 +8,8 @@ For every case x vehicles x meet it runs
     infmcm run scenarios/paper_sand_ripples.py --case C --vehicles V --meet M --json DIR/...
 
 (the scenario's defaults otherwise: the default grid, 512 scrambled Sobol' samples,
-``shorten``), each in its own process with one BLAS thread unless the environment says
-otherwise, and prints one row per run from its JSON: final mission time, in-sample
+``shorten``), each in its own process with one BLAS and one numba thread unless the
+environment says otherwise, and prints one row per run from its JSON: final mission time, in-sample
 risk, validated risk with its 95 % interval, whether the upper bound meets the
 requested risk, the meeting rounds (asked risk / mission time / upper bound of each),
 compute time and IPOPT iterations. ``tighten`` asks the next pass for the requested risk

@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends,ends30] [--case 1]
+        [--sets default,integrated,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends,ends30] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
@@ -11,6 +11,8 @@ risk; a few of them wander for hundreds of iterations to a worse local minimum, 
 last steps shorten the mission by well under 1 % each. The option sets (``SETS``):
 
 - ``default``: the solve's defaults;
+- ``integrated``: ``kernel_states`` 'integrated' (the risk kernel forms x and y inside
+  from the headings: one input per vehicle and time point instead of three);
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
   is already good into the interior);
@@ -44,8 +46,8 @@ For every set and seed this runs case ``--case`` (1, or 3: the continuation over
 ripple window) of ``scenarios/paper_sand_ripples.py``
 (defaults: ``shorten`` with ``tighten`` rounds, the default grid unless ``--n-time``)
 with the set's options added to the case's ``solve_options``, each run in its own
-subprocess (one BLAS thread unless the environment says otherwise), and prints the final
-mission time, in-sample and validated risk, whether the validated upper bound meets
+subprocess (one BLAS and one numba thread unless the environment says otherwise), and
+prints the final mission time, in-sample and validated risk, whether the validated upper bound meets
 10 %, the compute time and the IPOPT iterations; then per set the mean and sd over the
 seeds. Not part of the test run (minutes per run). Under a minute:
 
@@ -70,6 +72,7 @@ RISK = 0.10
 #: name -> options added to the case's solve_options (SearchMission.solve keywords)
 SETS = {
     "default": {},
+    "integrated": {"kernel_states": "integrated"},
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},

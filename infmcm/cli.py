@@ -2,7 +2,7 @@
 
     infmcm list SCENARIO.py
     infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N | --element-s S]
-               [--exposure-nodes scheme|ends] [--n-samples M]
+               [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
                [--meet tighten|relax|none] [--rule sobol|halton|lattice|mc]
                [--out DIR] [--json FILE] [--quiet]
@@ -94,6 +94,10 @@ def _parser():
                      help="where the exposure integral is summed: 'scheme' (every collocation "
                           "point) or 'ends' (the trapezoid on the element ends: half the kernel's "
                           "time points); SearchMission(exposure_nodes=...), default the scenario's")
+    run.add_argument("--kernel-states", choices=("integrated", "inputs"),
+                     help="the risk kernel's inputs: 'inputs' (x, y, heading all inputs; the "
+                          "default) or 'integrated' (x, y formed inside the kernel from the "
+                          "headings); SearchMission.solve(kernel_states=...)")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
     run.add_argument("--seed", type=int)
     run.add_argument("--strategy", choices=STRATEGIES,
@@ -261,6 +265,7 @@ def main(argv=None) -> int:
         options = {k: v for k, v in (("vehicles", args.vehicles), ("n_time", args.n_time),
                                      ("element_s", args.element_s),
                                      ("exposure_nodes", args.exposure_nodes),
+                                     ("kernel_states", args.kernel_states),
                                      ("n_samples", args.n_samples), ("seed", args.seed),
                                      ("strategy", args.strategy), ("meet", args.meet),
                                      ("rule", args.rule))

@@ -75,6 +75,7 @@ class Results:
     scheme: dict = field(default_factory=dict)  #: parameter name -> description
     rules: dict = field(default_factory=dict)  #: random parameter name -> description
     extra: dict = field(default_factory=dict)  #: user or library additions to summary()
+    kernels: dict = field(default_factory=dict)  #: kernel measure text -> its inputs, in words
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -121,6 +122,7 @@ class Results:
             log=log,
             scheme={p.name: tr.time_options[p].describe() for p in m.infinite_parameters},
             rules={p.name: tr.rules[p].describe() for p in m.random_parameters},
+            kernels={_measure_label(meas): kern.describe() for meas, _, kern in tr.kernels.values()},
         )
 
     # ---------------------------------------------------------------- access
@@ -297,6 +299,7 @@ class Results:
             "schemes": self.scheme,
             "sample_rules": self.rules,
             "measure_forms": self.measure_forms(),
+            "kernels": dict(self.kernels),
             "trajectories": self.trajectories().to_dict(orient="list"),
             "samples": self.per_sample().to_dict(orient="list"),
         }

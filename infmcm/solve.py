@@ -71,40 +71,65 @@ class _Progress:
         return True
 
 
-def _csr_hessian_summation():
+def _fast_hessian_summation():
     """Make PyNumero's sum of the Hessian blocks (the Pyomo part and each grey box, once
-    per IPOPT iteration) multiply by its summation maps in CSR form, converted once.
+    per IPOPT iteration) cheaper to build and to run, with the same maps and sums.
 
-    ``CondensedSparseSummation`` keeps its maps as COO matrices, whose ``dot`` converts
-    to CSR on every call. On the paper's case 1 (40 elements x 512 samples, 150
-    iterations under cProfile, a loaded machine) the summation took 16 ms an iteration
-    with the COO maps and 12 ms with these. The sums are the same up to the order of
-    the additions (tests/test_solve.py); that rounding-level difference is enough to
-    send a solve on this problem down another path to another local optimum.
+    ``CondensedSparseSummation`` finds the union of the blocks' nonzeros and each
+    block's map into it with a Python loop over every nonzero, once per solve: with a
+    measure kernel's dense Hessian block (432 inputs, 93 k entries in its lower triangle,
+    186 k after PyNumero mirrors it) that took 1.8 s of every solve (the paper's case 1,
+    cProfile, ten solves a mission). The same sorted union and maps come here from
+    ``np.unique`` and ``np.searchsorted`` (tests/test_solve.py checks them against
+    PyNumero's own), in milliseconds.
+
+    It keeps its maps as COO matrices, whose ``dot`` converts to CSR on every call. On
+    the paper's case 1 (40 elements x 512 samples, 150 iterations under cProfile, a
+    loaded machine) the summation took 16 ms an iteration with the COO maps and 12 ms
+    with CSR ones. The sums are the same up to the order of the additions; that
+    rounding-level difference is enough to send a solve on this problem down another
+    path to another local optimum.
 
     It also keeps the summed matrix's row and column indices as tuples of Python ints,
     which every call copies into new arrays element by element (np.copy of a tuple):
     on the same problem 13 ms a call, twice an iteration (cProfile, loaded machine).
-    They are converted to integer arrays once here (the same values: the sums and the
-    solve path do not change), so the copies are plain memory copies."""
+    They are integer arrays here (the same values), so the copies are plain memory
+    copies."""
     import numpy as np
     from pyomo.contrib.pynumero.interfaces import utils
+    from scipy.sparse import csr_matrix
 
     cls = utils.CondensedSparseSummation
-    if getattr(cls, "_infmcm_csr", False):
+    if getattr(cls, "_infmcm_fast", False):
         return
-    plain = cls.sum
+    plain_build = cls._build_maps
+
+    def build_maps(self, list_of_matrices):
+        shapes = {m.shape for m in list_of_matrices}
+        if len(shapes) != 1 or not any(m.nnz for m in list_of_matrices):
+            return plain_build(self, list_of_matrices)  # PyNumero's own checks and errors
+        (shape,) = shapes
+        keys = [np.asarray(m.row, dtype=np.int64) * shape[1] + np.asarray(m.col, dtype=np.int64)
+                for m in list_of_matrices]
+        union = np.unique(np.concatenate(keys))  # sorted by (row, col), as PyNumero sorts them
+        self._nz_tuples = None  # PyNumero's list of (row, col) tuples: nothing reads it
+        self._row, self._col = union // shape[1], union % shape[1]
+        self._shape = shape
+        self._maps = [csr_matrix((np.ones(len(k)), (np.searchsorted(union, k), np.arange(len(k)))),
+                                 shape=(len(union), len(k))) for k in keys]
 
     def summed(self, list_of_matrices):
-        if not getattr(self, "_infmcm_maps_csr", False):
+        if not isinstance(self._row, np.ndarray):  # built by PyNumero's own loop
             self._maps = [m.tocsr() for m in self._maps]
             self._row = np.asarray(self._row, dtype=np.int64)
             self._col = np.asarray(self._col, dtype=np.int64)
-            self._infmcm_maps_csr = True
-        return plain(self, list_of_matrices)
+        return plain_sum(self, list_of_matrices)
 
+    plain_sum = cls.sum
+    cls._infmcm_plain_build_maps = plain_build
+    cls._build_maps = build_maps
     cls.sum = summed
-    cls._infmcm_csr = True
+    cls._infmcm_fast = True
 
 
 def _check_cyipopt():
@@ -122,7 +147,7 @@ def _check_cyipopt():
             "PyNumero's ASL library is missing, so Pyomo cannot hand the model to cyipopt; "
             "run 'make setup' (or 'python -m infmcm.toolchain') to build it"
         )
-    _csr_hessian_summation()
+    _fast_hessian_summation()
     return solver
 
 
@@ -132,6 +157,7 @@ def solve(
     samples=None,
     *,
     measure_form="auto",
+    kernel_states="inputs",
     options=None,
     time_limit=None,
     warm_start=None,
@@ -148,8 +174,15 @@ def solve(
         Discretisation of the interval parameters (one option for all, or per parameter).
     samples : SampleRule | dict
         Sample rule of the random parameters (one rule for all, or per parameter).
-    measure_form : "auto" | "expand" | "lift"
+    measure_form : "auto" | "expand" | "lift" | "kernel"
         Default form of the measures whose own form is "auto".
+    kernel_states : "inputs" | "integrated"
+        "inputs" (default): every state a measure kernel's integrand uses is an input of
+        the kernel. "integrated": the kernel forms inside itself the states that the time
+        scheme integrates explicitly from its other inputs (``deriv(x, t) == f`` with f
+        of the other inputs; :class:`~infmcm.transcribe.kernels.IntegratedStatesKernel`),
+        so its dense Hessian block has fewer rows (an iteration is cheaper; the solve
+        takes another path, README *Transcription*).
     options : dict
         IPOPT options passed through unchanged (``max_iter``, ``tol``, ``mu_strategy``...).
     time_limit : float
@@ -179,7 +212,8 @@ def solve(
     solver = _check_cyipopt()
 
     t0 = _time.perf_counter()
-    tr = transcribe(model, time=time, samples=samples, measure_form=measure_form, warm_start=warm_start)
+    tr = transcribe(model, time=time, samples=samples, measure_form=measure_form, warm_start=warm_start,
+                    kernel_states=kernel_states)
     transcribe_s = _time.perf_counter() - t0
 
     stream = None

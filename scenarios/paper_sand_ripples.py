@@ -69,7 +69,8 @@ def mission(vehicles=1, seafloor=None, label="", exposure_nodes="scheme"):
 
 
 def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorten",
-          max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None):
+          max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None,
+          kernel_states=None):
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
     # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
@@ -77,6 +78,8 @@ def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorte
                "samples": rule_named(rule, n_samples, seed=seed)}
     if element_s is not None:  # else SearchMission.solve's default (mission.ELEMENT_S)
         options["element_s"] = float(element_s)
+    if kernel_states is not None:  # else SearchMission.solve's default ('inputs')
+        options["kernel_states"] = kernel_states
     ref = PAPER.get(vehicles, {}).get(case, {})
     nodes = {} if exposure_nodes is None else {"exposure_nodes": exposure_nodes}
     case1 = Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor", **nodes)],

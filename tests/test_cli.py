@@ -321,11 +321,15 @@ def test_parser_accepts_the_rules_and_exposure_nodes():
     for name in ("scheme", "ends"):
         assert parse(["run", SCENARIO, "--case", "1", "--exposure-nodes", name]).exposure_nodes == name
     assert parse(["run", SCENARIO, "--case", "1"]).exposure_nodes is None
+    for name in ("integrated", "inputs"):
+        assert parse(["run", SCENARIO, "--case", "1", "--kernel-states", name]).kernel_states == name
+    assert parse(["run", SCENARIO, "--case", "1"]).kernel_states is None
 
 
 @pytest.mark.parametrize("flag, bad, choices", [
     ("--rule", "qmc", ("sobol", "lattice")),
     ("--exposure-nodes", "mid", ("'scheme'", "'ends'")),
+    ("--kernel-states", "states", ("'integrated'", "'inputs'")),
 ])
 def test_a_bad_choice_exits_2_naming_the_flag_and_the_choices(flag, bad, choices, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -340,6 +344,7 @@ def test_a_bad_choice_exits_2_naming_the_flag_and_the_choices(flag, bad, choices
     (["--rule", "lattice", "--n-samples", "64", "--seed", "4"], {"rule": "lattice", "n_samples": 64, "seed": 4}),
     (["--element-s", "60"], {"element_s": 60.0}),
     (["--exposure-nodes", "ends"], {"exposure_nodes": "ends"}),
+    (["--kernel-states", "integrated"], {"kernel_states": "integrated"}),
     ([], {}),  # not given: not passed, the scenario's default holds
 ])
 def test_cli_passes_the_rule_to_build_only_when_given(argv, options, monkeypatch, capsys):
@@ -464,6 +469,16 @@ def test_scenario_build_sets_exposure_nodes_on_every_stage(path):
             case = sc.build(case_name, **({} if given is None else {"exposure_nodes": given}))
             solved = case.track_of if case.track_of is not None else case
             assert [st.exposure_nodes for st in solved.stages] == [expect] * len(solved.stages)
+
+
+@pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
+def test_scenario_build_passes_kernel_states_to_every_solve_only_when_given(path):
+    sc = load_scenario(path)
+    for case_name in sc.CASES:
+        for given in (None, "integrated"):
+            case = sc.build(case_name, **({} if given is None else {"kernel_states": given}))
+            solved = case.track_of if case.track_of is not None else case
+            assert solved.solve_options.get("kernel_states") == given
 
 
 @pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])

@@ -196,7 +196,8 @@ def test_json_round_trip(solved, tmp_path):
     res.to_json(str(path))
     data = json.loads(path.read_text())
     assert set(data) == {"summary", "seconds", "message", "schemes", "sample_rules", "measure_forms",
-                         "trajectories", "samples"}
+                         "kernels", "trajectories", "samples"}
+    assert data["kernels"] == res.kernels
     assert data["summary"]["objective"] == res.objective and data["summary"]["status"] == "optimal"
     assert data["summary"]["n_tau"] == N_T
     assert data["schemes"] == {"tau": "radau collocation, 4 elements x 2 points"}

@@ -308,32 +308,43 @@ def test_optimisation_through_atan2_and_normal_cdf():
     assert res.value(m.s) == pytest.approx(special.ndtri(0.9), abs=1e-10)
 
 
-def test_csr_hessian_summation_gives_the_same_sums():
-    """The CSR maps patched into PyNumero's Hessian summation give the sums of its own
-    COO maps (up to the order of the additions)."""
+def test_fast_hessian_summation_builds_pynumeros_maps_and_sums():
+    """The vectorised union and maps patched into PyNumero's Hessian summation are those
+    of its own loop (same sorted nonzeros, same maps), and its sums agree with the sums
+    of PyNumero's COO maps (up to the order of the additions)."""
     import numpy as np
     from pyomo.contrib.pynumero.interfaces import utils
     from scipy.sparse import coo_matrix, random as sprandom
 
-    from infmcm.solve import _csr_hessian_summation
+    from infmcm.solve import _fast_hessian_summation
 
     rng = np.random.default_rng(3)
-    mats = [coo_matrix(sprandom(60, 60, density=0.1, random_state=k)) for k in range(3)]
-    plain = utils.CondensedSparseSummation(mats)
-    maps = [m.copy() for m in plain._maps]
-    _csr_hessian_summation()
-    _csr_hessian_summation()  # idempotent
-    patched = utils.CondensedSparseSummation(mats)
+    _fast_hessian_summation()
+    _fast_hessian_summation()  # idempotent
+    cls = utils.CondensedSparseSummation
+    # overlapping patterns, one with a repeated entry, one empty
+    mats = [coo_matrix(sprandom(60, 50, density=0.1, random_state=k)) for k in range(3)]
+    mats.append(coo_matrix(([1.0, 2.0], ([4, 4], [7, 7])), shape=(60, 50)))
+    mats.append(coo_matrix((60, 50)))
+    plain = cls.__new__(cls)
+    cls._infmcm_plain_build_maps(plain, mats)  # PyNumero's own loop
+    patched = cls(mats)
+    np.testing.assert_array_equal(patched._row, np.asarray(plain._row))
+    np.testing.assert_array_equal(patched._col, np.asarray(plain._col))
+    assert patched._row.dtype.kind == "i" and patched._col.dtype.kind == "i"
+    for a, b in zip(patched._maps, plain._maps):
+        assert a.shape == b.shape and (a != b.tocsr()).nnz == 0
     for _ in range(2):
         new = [coo_matrix((rng.normal(size=m.nnz), (m.row, m.col)), shape=m.shape) for m in mats]
-        want = np.zeros(len(patched._row))
-        for mp, m in zip(maps, new):
+        want = np.zeros(len(plain._row))
+        for mp, m in zip(plain._maps, new):
             want += mp.dot(m.data)
         got = patched.sum(new)
         np.testing.assert_allclose(got.data, want, rtol=1e-14, atol=1e-15)
         np.testing.assert_array_equal(got.row, patched._row)
-        # the indices are those of PyNumero's own sum, now kept as integer arrays
-        np.testing.assert_array_equal(got.row, np.asarray(plain._row))
-        np.testing.assert_array_equal(got.col, np.asarray(plain._col))
-        assert got.row.dtype.kind == "i" and got.col.dtype.kind == "i"
-        assert got.shape == (60, 60)
+        np.testing.assert_array_equal(got.col, patched._col)
+        assert got.shape == (60, 50)
+    # a summation PyNumero's loop built (no vectorised maps) still sums, as CSR
+    got = cls.sum(plain, new)
+    np.testing.assert_allclose(got.data, want, rtol=1e-14, atol=1e-15)
+    assert got.row.dtype.kind == "i"

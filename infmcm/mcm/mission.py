@@ -431,7 +431,7 @@ class SearchMission:
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
               meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
-              early_stop=None):
+              early_stop=None, kernel_states="inputs"):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -524,7 +524,7 @@ class SearchMission:
                   validation_factor=validation_factor, time_limit=time_limit, check=check,
                   strategy=strategy, risk_band=risk_band, time_tol=time_tol, max_steps=max_steps,
                   log=log, measure_form=measure_form, start_time_s=start_time_s,
-                  warm_options=warm_options)
+                  warm_options=warm_options, kernel_states=kernel_states)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -665,7 +665,7 @@ class SearchMission:
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
-                    warm_options=None, early_check=None, early=None):
+                    warm_options=None, early_check=None, early=None, kernel_states="inputs"):
         """One pass of :meth:`solve` (no meeting rounds). ``early_check``: see
         :meth:`_shorten`; ``early`` the dict it fills ('results', 'validation'), so that
         the pass's validation is not computed twice."""
@@ -685,7 +685,8 @@ class SearchMission:
         t0 = _time.perf_counter()
         ws = warm_start.results if isinstance(warm_start, MissionResult) else warm_start
         kw = dict(time=time, samples=samples, options=opts, progress=progress,
-                  time_limit=time_limit, check=check, measure_form=measure_form, grid_for=grid_for,
+                  time_limit=time_limit, check=check, measure_form=measure_form,
+                  kernel_states=kernel_states, grid_for=grid_for,
                   warm_options=warm_options)
         history = []
         if strategy == "direct":
@@ -831,6 +832,9 @@ class SearchMission:
         R = self._risk_of(res, model)
         history.append((tf, R, res))
         if log:
+            if len(history) == 1:  # the first solve of the pass says how the risk is evaluated
+                for text in res.kernels.values():
+                    log(f"  risk kernel: {text}")
             log(f"  {label}: T = {tf:.2f} s, minimised risk {R:.4f} "
                 f"({res.ipopt_status}, {res.iterations} iterations)")
         return model, res, R

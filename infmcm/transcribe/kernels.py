@@ -14,7 +14,8 @@ The integrand is evaluated for all (i, j) at once with second-order forward jets
 (:mod:`infmcm.transcribe.jets`), so gradients and Hessians are exact. With numba
 installed (``backend="auto"`` or ``"numba"``) the same jets come from a loop compiled
 from the integrand's tree (:mod:`infmcm.transcribe.compiled`), which skips structurally
-zero derivative entries and hoists what does not depend on the sample or the time; the
+zero derivative entries, hoists what does not depend on the sample or the time, and on
+large grids runs the time points on numba's threads; the
 numpy jets (``backend="numpy"``) remain the reference and the fallback. The Hessian uses
 the structure: with G_j = dE_j/du (a row over the inputs u = (z_1..z_N, theta)),
 
@@ -44,6 +45,12 @@ from .jets import Jet, JetEvaluator
 
 #: The default form picks the kernel when (time points with weight) x samples >= this.
 KERNEL_MIN_POINTS = 2000
+
+#: ``parallel="auto"`` runs the compiled integrand on numba's threads from this many
+#: (time point, sample) pairs (one vehicle, 144 x 512: 22.0 / 12.0 ms for the jets /
+#: values on one thread, 11.6 / 5.9 ms on two); smaller grids stay serial, where the
+#: threads' start-up would cost more than they save and compiling takes longer.
+PARALLEL_MIN_POINTS = 20000
 
 
 def match(measure):
@@ -97,10 +104,15 @@ class IntegralExpectationKernel:
 
     ``backend``: "numpy" (jets on arrays), "numba" (the compiled integrand), or "auto"
     (numba if it imports). :attr:`backend` tells which one is in use: an integrand the
-    compiler has no rule for falls back to numpy with a RuntimeWarning naming the node."""
+    compiler has no rule for falls back to numpy with a RuntimeWarning naming the node.
+
+    ``parallel`` (numba backend): True runs the compiled loop over the time points on
+    numba's threads (``NUMBA_NUM_THREADS``, default one per core; the same results to the
+    bit), False on one, "auto" (default) on the threads when there is more than one and
+    the grid has at least :data:`PARALLEL_MIN_POINTS` pairs. :attr:`parallel` tells."""
 
     def __init__(self, measure, integ, z, thetas, times, qweights, points, pweights, chunk=None,
-                 backend="auto"):
+                 backend="auto", parallel="auto"):
         self.measure, self.integ, self.z, self.thetas = measure, integ, z, thetas
         keep = np.asarray(qweights) != 0.0
         self.times = np.asarray(times, dtype=float)[keep]
@@ -121,13 +133,26 @@ class IntegralExpectationKernel:
         self._compiled = None
         #: seconds spent generating the source and compiling it (or loading numba's cache)
         self.compile_seconds = 0.0
+        if parallel not in ("auto", True, False):
+            raise TranscriptionError(f"kernel parallel must be 'auto', True or False, not {parallel!r}")
+        self.parallel = parallel
         self.backend = self._choose_backend(backend)
+        if self.backend == "numpy":
+            self.parallel = False
         if self.backend == "numba" and not chunk:
             # the compiled jets hold only the structurally nonzero entries, one double per
             # entry and grid point: larger chunks cost little memory and amortise the
             # per-chunk matrix products (1 vehicle, 80 x 512: 256 or 512 a chunk is about
             # twice as fast as 100)
             self.chunk = int(min(len(self.p), 512))
+
+    def describe(self):
+        """The kernel's inputs and backend, in words (Results.kernels, the solve log)."""
+        names = ", ".join(v.name for v in self.z)
+        th = f" and {', '.join(v.name for v in self.thetas)}" if self.thetas else ""
+        threads = ", threaded" if self.parallel else ""
+        return (f"{self.n} inputs ({names} at {self.N} time points{th}); {len(self.p)} samples; "
+                f"{self.backend}{threads}")
 
     # ---------------------------------------------------------------- backends
     def _choose_backend(self, backend):
@@ -144,10 +169,15 @@ class IntegralExpectationKernel:
             if backend == "numba":
                 raise TranscriptionError("kernel backend 'numba' needs numba: pip install numba")
             return "numpy"
+        if self.parallel == "auto":
+            import numba
+
+            self.parallel = (numba.config.NUMBA_NUM_THREADS > 1
+                             and self.N * len(self.p) >= PARALLEL_MIN_POINTS)
         t0 = time.perf_counter()
         try:
             source, params = compiled.generate(self.integ.body, self._leaf_kind, self.Kz,
-                                               self.Kz + self.nth)
+                                               self.Kz + self.nth, parallel=self.parallel)
         except compiled.Unsupported as err:
             warnings.warn(f"the numba kernel backend cannot compile the node '{err.node}' "
                           f"({err}); using the numpy jets", RuntimeWarning, stacklevel=3)
@@ -199,14 +229,13 @@ class IntegralExpectationKernel:
     def _G_compact(self, gg, M):
         """G = dE_j/du (M, n) from the compact gradient of the compiled integrand."""
         N, Kz, n = self.N, self.Kz, self.n
-        Gz = np.zeros((M, N, Kz))
+        mod = self._compiled[0]
         G = np.zeros((M, n))
-        for p, k in enumerate(self._compiled[0].GKEYS):
-            if k < Kz:
-                Gz[:, :, k] = (self.q[:, None] * gg[p]).T
-            else:
+        cols = np.array([k if k < Kz else -1 for k in mod.GKEYS], dtype=np.int64)
+        mod.scatter_gradient(gg, self.q, cols, G)
+        for p, k in enumerate(mod.GKEYS):
+            if k >= Kz:
                 G[:, N * Kz + k - Kz] = self.q @ gg[p]
-        G[:, : N * Kz] = Gz.reshape(M, N * Kz)
         return G
 
     def _integrand(self, zvals, theta, pts):
@@ -389,6 +418,220 @@ class IntegralExpectationKernel:
         return self._cache
 
 
+def integrators(t, integ, z):
+    """({k: rhs}, C): the kernel inputs z[k] that the time scheme integrates explicitly
+    from the others, and the scheme's integration map C on tau's grid
+    (:func:`~infmcm.transcribe.quadrature.cumulative_matrix`: Radau collocation,
+    backward differences; ({}, None) for the other schemes). z[k] qualifies when the
+    model holds exactly one ``deriv(z[k], tau) == rhs`` (either side) and ``rhs``
+    depends only on other kernel inputs at the same time point (none of them itself
+    such a state), finite variables, parameters and tau."""
+    tau = integ.parameter
+    C = t.cumulative_matrix(tau)
+    if C is None:
+        return {}, None
+    zid = {id(v): k for k, v in enumerate(z)}
+    odes = {}
+    for c in t.model.constraints:
+        rel = getattr(c, "relation", None)
+        if rel is None or rel.op != "==":
+            continue
+        for lhs, rhs in ((rel.lhs, rel.rhs), (rel.rhs, rel.lhs)):
+            if (isinstance(lhs, Deriv) and lhs.parameter is tau and isinstance(lhs.target, InfiniteVar)
+                    and id(lhs.target) in zid):
+                odes.setdefault(zid[id(lhs.target)], []).append(rhs)
+    found = {}
+    for k, rhss in odes.items():
+        if len(rhss) != 1 or z[k].piecewise is not None:
+            continue
+        uses, ok = set(), True
+        for n in walk(rhss[0]):
+            if isinstance(n, (Measure, Deriv, PointEval, RandomParameter, RandomComponent)):
+                ok = False
+            elif isinstance(n, InfiniteVar):
+                if id(n) not in zid or zid[id(n)] == k:
+                    ok = False
+                else:
+                    uses.add(zid[id(n)])
+            elif isinstance(n, InfiniteParameter) and n is not tau:
+                ok = False
+        if ok:
+            found[k] = (rhss[0], uses)
+    return {k: rhs for k, (rhs, uses) in found.items() if not uses & found.keys()}, C
+
+
+class IntegratedStatesKernel:
+    """A measure kernel whose inputs leave out the states the time scheme integrates
+    explicitly (:func:`integrators`): such a state z_e at the kernel's time points is
+
+        z_e(t_i) = z_e(t_0) + sum_c C_ic f_e(y_c, theta, t_c),
+
+    C the scheme's integration map (exact for its discrete solution, so at any point that
+    satisfies the model's collocation equations the value is the inner kernel's), f_e
+    the right-hand side of z_e' = f_e and y_c the other inputs at the collocation point
+    c. The inputs v are the other states at the grid points they are needed at, each
+    integrated state at t_0, and the finite variables; the dynamics stay in Pyomo. For a
+    vehicle whose exposure depends on (x, y, heading) with x' = T V cos(heading),
+    y' = T V sin(heading), that takes the dense Hessian block from 3 N to N + 2 inputs.
+
+    Derivatives by the chain rule through u = Phi(v), J = dPhi/dv (dense in the
+    integrated rows, lower triangular in time):
+    grad_v = J^T grad_u, H_v = J^T H_u J + sum_(e, c) lambda_ec d2 f_e(c)/dv2, with
+    lambda_ec = sum_i (dR/dz_e(t_i)) C_ic. Everything else is read from the inner kernel
+    (:attr:`inner`)."""
+
+    def __init__(self, inner, elim, C, grid_points, extra_thetas=()):
+        self.inner = inner
+        Kz = inner.Kz
+        self.elim = sorted(elim)
+        self.rhs = [elim[k] for k in self.elim]
+        self.kept = [k for k in range(Kz) if k not in elim]
+        gi = np.nonzero(inner.keep)[0]  # grid indices of the kernel's time points
+        colloc = np.nonzero(np.any(C != 0.0, axis=0))[0]
+        uses = any(isinstance(n, InfiniteVar) for r in self.rhs for n in walk(r))
+        P = np.union1d(gi, colloc) if uses else gi
+        self.P = P  # grid indices of the kept states' inputs
+        where = {int(p): j for j, p in enumerate(P)}
+        self._pos_i = np.array([where[int(g)] for g in gi], dtype=int)
+        self._pos_c = np.array([where[int(c)] for c in colloc], dtype=int) if uses else None
+        self.colloc = colloc
+        self.Cg = np.ascontiguousarray(C[gi][:, colloc])
+        self.times_c = np.asarray(grid_points, dtype=float)[colloc]
+        self.thetas = list(inner.thetas) + [v for v in extra_thetas
+                                             if all(v is not w for w in inner.thetas)]
+        self.Kk, self.ne, self.nth = len(self.kept), len(self.elim), len(self.thetas)
+        self._bz0 = len(P) * self.Kk
+        self._bth = self._bz0 + self.ne
+        self.n = self._bth + self.nth
+        self._u = None
+        self._cache = None
+
+    def describe(self):
+        inner = self.inner
+        kept = ", ".join(inner.z[k].name for k in self.kept)
+        elim = ", ".join(inner.z[k].name for k in self.elim)
+        th = f" and {', '.join(v.name for v in self.thetas)}" if self.thetas else ""
+        threads = ", threaded" if inner.parallel else ""
+        return (f"{self.n} inputs ({kept} at {len(self.P)} time points, {elim} at the start{th}; "
+                f"{elim} formed inside from their ODEs at {inner.N} time points: "
+                f"{inner.n} inputs otherwise); {len(inner.p)} samples; {inner.backend}{threads}")
+
+    def __getattr__(self, name):  # N, p, z, backend, parallel, ... of the inner kernel
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    # ------------------------------------------------------------------ the map
+    def _rhs_jets(self, Zk, th, seeds=True):
+        """(values (ne, Nc), gradients (ne, K2, Nc), Hessians (ne, K2, K2, Nc)) of the
+        right-hand sides at the collocation points, over (kept states at c, thetas)."""
+        kept = {id(self.inner.z[k]): j for j, k in enumerate(self.kept)}
+        tix = {id(v): j for j, v in enumerate(self.thetas)}
+        tau = self.inner.integ.parameter
+        Kk, K2, Nc = self.Kk, self.Kk + self.nth, len(self.colloc)
+
+        def leaf(n):
+            if isinstance(n, InfiniteVar):
+                j = kept[id(n)]
+                v = Zk[self._pos_c, j]
+                return Jet(v, np.ones((1, 1)), None, (j,)) if seeds else Jet(v)
+            if isinstance(n, Var):
+                j = tix[id(n)]
+                v = np.asarray(th[j])
+                return Jet(v, np.ones((1, 1)), None, (Kk + j,)) if seeds else Jet(v)
+            if isinstance(n, Parameter):
+                return Jet(np.asarray(n.value))
+            if n is tau:
+                return Jet(self.times_c)
+            return None
+
+        vals = np.empty((self.ne, Nc))
+        grads = np.zeros((self.ne, K2, Nc)) if seeds else None
+        hess = np.zeros((self.ne, K2, K2, Nc)) if seeds else None
+        for e, rhs in enumerate(self.rhs):
+            j = JetEvaluator(leaf).evaluate(rhs)
+            vals[e] = np.broadcast_to(j.v, (Nc,))
+            if seeds:
+                j.v = vals[e]
+                g, h = j.dense(K2)
+                grads[e] = np.broadcast_to(g, (K2, Nc))
+                hess[e] = np.broadcast_to(h, (K2, K2, Nc))
+        return vals, grads, hess
+
+    def _split(self, v):
+        Zk = v[: self._bz0].reshape(len(self.P), self.Kk)
+        return Zk, v[self._bz0: self._bth], v[self._bth:]
+
+    def _inner_u(self, Zk, z0, th, vals):
+        inner = self.inner
+        Z = np.empty((inner.N, inner.Kz))
+        Z[:, self.kept] = Zk[self._pos_i]
+        for e, k in enumerate(self.elim):
+            Z[:, k] = z0[e] + self.Cg @ vals[e]
+        return np.concatenate([Z.ravel(), th[: inner.nth]])
+
+    def inner_inputs(self, v):
+        """The inner kernel's inputs u = Phi(v)."""
+        v = np.asarray(v, dtype=float)
+        Zk, z0, th = self._split(v)
+        return self._inner_u(Zk, z0, th, self._rhs_jets(Zk, th, seeds=False)[0])
+
+    # ------------------------------------------------------------------ evaluation
+    def value(self, v):
+        v = np.asarray(v, dtype=float)
+        if self._u is not None and np.array_equal(v, self._u):
+            return self._cache[0]
+        return self.inner.value(self.inner_inputs(v))
+
+    def evaluate(self, v):
+        """(R, gradient (n,), Hessian (n, n)) at inputs v."""
+        v = np.asarray(v, dtype=float)
+        if self._u is not None and np.array_equal(v, self._u):
+            return self._cache
+        inner = self.inner
+        N, Kz, Kk, nth_in = inner.N, inner.Kz, self.Kk, inner.nth
+        Zk, z0, th = self._split(v)
+        vals, grads, hess = self._rhs_jets(Zk, th)
+        R, gu, Hu = inner.evaluate(self._inner_u(Zk, z0, th, vals))
+        # J = dPhi/dv (n_u, n_v)
+        J = np.zeros((inner.n, self.n))
+        rows = np.arange(N) * Kz
+        for j, k in enumerate(self.kept):
+            J[rows + k, self._pos_i * Kk + j] = 1.0
+        for e, k in enumerate(self.elim):
+            J[rows + k, self._bz0 + e] = 1.0
+            for j in range(Kk):
+                if np.any(grads[e, j]):
+                    J[np.ix_(rows + k, self._pos_c * Kk + j)] = self.Cg * grads[e, j][None, :]
+            for j in range(self.nth):
+                J[rows + k, self._bth + j] = self.Cg @ grads[e, Kk + j]
+        for j in range(nth_in):
+            J[N * Kz + j, self._bth + j] = 1.0
+        grad = J.T @ gu
+        H = J.T @ (Hu @ J)
+        # the right-hand sides' own curvature, weighted by lambda_ec
+        gz = gu[: N * Kz].reshape(N, Kz)
+        S = np.zeros_like(hess[0]) if self.ne else None
+        for e, k in enumerate(self.elim):
+            S += (self.Cg.T @ gz[:, k])[None, None, :] * hess[e]
+        if self.ne:
+            cols_c = [self._pos_c * Kk + j for j in range(Kk)] if self._pos_c is not None else []
+            for a in range(Kk):
+                for b in range(Kk):
+                    if np.any(S[a, b]):
+                        H[cols_c[a], cols_c[b]] += S[a, b]
+                for b in range(self.nth):
+                    if np.any(S[a, Kk + b]):
+                        H[cols_c[a], self._bth + b] += S[a, Kk + b]
+                        H[self._bth + b, cols_c[a]] += S[a, Kk + b]
+            for a in range(self.nth):
+                for b in range(self.nth):
+                    H[self._bth + a, self._bth + b] += S[Kk + a, Kk + b].sum()
+        self._u = v.copy()
+        self._cache = (R, grad, H)
+        return self._cache
+
+
 def grey_box_class():
     """The ExternalGreyBoxModel subclass (imported lazily: PyNumero needs its libraries)."""
     from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxModel
@@ -400,6 +643,7 @@ def grey_box_class():
             self._lam = np.zeros(1)
             self._name = name
             self._rows, self._cols = np.tril_indices(kernel.n)
+            self._flat = self._rows * kernel.n + self._cols  # np.take: 3x faster than H[rows, cols]
 
         def input_names(self):
             return [f"u[{k}]" for k in range(self.kernel.n)]
@@ -431,7 +675,7 @@ def grey_box_class():
         def evaluate_hessian_outputs(self):
             H = self.kernel.evaluate(self._u)[2]
             n = self.kernel.n
-            data = self._lam[0] * H[self._rows, self._cols]
+            data = self._lam[0] * np.take(H, self._flat)
             return sparse.coo_matrix((data, (self._rows, self._cols)), shape=(n, n))
 
     return KernelGreyBox
@@ -447,16 +691,24 @@ def build_kernel_block(t, measure, name):
     times = np.asarray(t.points[tau], dtype=float)
     kernel = IntegralExpectationKernel(measure, integ, z, thetas, times, t.integral_weights(integ),
                                        t.samples[w].points, t.samples[w].weights)
-    inputs, u0 = [], []
-    kept = [g for g, k in zip(grid, kernel.keep) if k]
-    for tp in kept:
-        for v in z:
-            vd = t.vars[v][tp]
-            inputs.append(vd)
-            u0.append(vd.value if vd.value is not None else 0.0)
-    for v in thetas:
-        inputs.append(t.vars[v])
-        u0.append(t.vars[v].value if t.vars[v].value is not None else 0.0)
+    elim, C = integrators(t, integ, z) if t.kernel_states == "integrated" else ({}, None)
+    if elim:
+        extra = sorted({id(n): n for k in elim for n in walk(elim[k]) if isinstance(n, Var)}.values(),
+                       key=lambda c: c._order)
+        wrapped = IntegratedStatesKernel(kernel, elim, C, times, extra)
+        if wrapped.n < kernel.n:
+            kernel = wrapped
+    inputs = []
+    if isinstance(kernel, IntegratedStatesKernel):
+        for gp in kernel.P:
+            inputs += [t.vars[z[k]][grid[gp]] for k in kernel.kept]
+        inputs += [t.vars[z[k]][grid[0]] for k in kernel.elim]
+    else:
+        kept = [g for g, k in zip(grid, kernel.keep) if k]
+        for tp in kept:
+            inputs += [t.vars[v][tp] for v in z]
+    inputs += [t.vars[v] for v in kernel.thetas]
+    u0 = [vd.value if vd.value is not None else 0.0 for vd in inputs]
     Model = grey_box_class()
     blk = ExternalGreyBoxBlock()
     t.pyomo.add_component(name, blk)

@@ -39,6 +39,10 @@ from .measures import FormPlanner
 from .options import Collocation, FiniteDifference
 
 
+#: the choices of ``transcribe(kernel_states=...)``
+KERNEL_STATES = ("integrated", "inputs")
+
+
 @dataclass
 class Transcription:
     """The Pyomo model and the maps from DSL components to its parts."""
@@ -52,6 +56,11 @@ class Transcription:
     points: dict = field(default_factory=dict)  #: InfiniteParameter -> exact positions of grid
     quad: dict = field(default_factory=dict)  #: InfiniteParameter -> quadrature weights
     quad_ends: dict = field(default_factory=dict)  #: InfiniteParameter -> trapezoid on element ends
+    elements: dict = field(default_factory=dict)  #: InfiniteParameter -> element boundaries
+    #: "inputs": every state a measure kernel's integrand uses is an input; "integrated":
+    #: kernels form the states the scheme integrates explicitly from the others
+    #: (kernels.IntegratedStatesKernel)
+    kernel_states: str = "inputs"
     samples: dict = field(default_factory=dict)  #: RandomParameter -> Samples
     vars: dict = field(default_factory=dict)  #: Var / InfiniteVar / Parameter -> Pyomo
     derivs: dict = field(default_factory=dict)  #: (var, wrt) key -> DerivativeVar
@@ -67,6 +76,11 @@ class Transcription:
         """The quadrature weights of the Integral ``integ`` on its parameter's grid."""
         p = integ.parameter
         return self.quad_ends[p] if integ.nodes == "ends" else self.quad[p]
+
+    def cumulative_matrix(self, p):
+        """The time scheme's integration map on ``p``'s grid
+        (:func:`quadrature.cumulative_matrix`), or None where it has none."""
+        return quadrature.cumulative_matrix(self.points[p], self.elements[p], self.time_options[p])
 
     def support_values(self, p):
         """The support values of ``p``: grid points, or sample indices."""
@@ -203,6 +217,7 @@ def discretise(t: Transcription):
         t._positions[p] = dict(zip(pts, exact.tolist()))
         t.quad[p] = quadrature.weights(exact, elements, opt)
         t.quad_ends[p] = quadrature.end_weights(exact, elements)
+        t.elements[p] = list(elements)
 
 
 def _start_function(start, var):
@@ -575,15 +590,21 @@ def _sample_rules(model, samples):
 
 
 def transcribe(
-    model: InfiniteModel, time=None, samples=None, measure_form="auto", warm_start=None
+    model: InfiniteModel, time=None, samples=None, measure_form="auto", warm_start=None,
+    kernel_states="inputs",
 ) -> Transcription:
-    """Build the Pyomo model of ``model`` on the given grid and sample rule."""
+    """Build the Pyomo model of ``model`` on the given grid and sample rule
+    (``kernel_states``: see :func:`infmcm.solve.solve`)."""
     model.validate()
+    if kernel_states not in KERNEL_STATES:
+        raise ModelError(f"kernel_states = {kernel_states!r}: choose 'integrated' (kernels form "
+                         "the states the time scheme integrates) or 'inputs' (every state an input)")
     t = Transcription(
         model=model,
         pyomo=pyo.ConcreteModel(name=model.name),
         time_options=_time_options(model, time),
         rules=_sample_rules(model, samples),
+        kernel_states=kernel_states,
     )
     writer = PyomoWriter(t)
     steps = [

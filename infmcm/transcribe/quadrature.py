@@ -97,3 +97,49 @@ def end_weights(points, elements) -> np.ndarray:
         w[index[a]] += 0.5 * (b - a)
         w[index[b]] += 0.5 * (b - a)
     return w
+
+
+def lagrange_derivative_matrix(nodes) -> np.ndarray:
+    """D with D[k, j] = l_j'(s_k): the derivative at node k of the Lagrange basis
+    polynomial of node j (barycentric formula)."""
+    s = np.asarray(nodes, dtype=float)
+    diff = s[:, None] - s[None, :]
+    np.fill_diagonal(diff, 1.0)
+    bary = 1.0 / diff.prod(axis=1)
+    D = (bary[None, :] / bary[:, None]) / diff
+    np.fill_diagonal(D, 0.0)
+    np.fill_diagonal(D, -D.sum(axis=1))
+    return D
+
+
+def cumulative_matrix(points, elements, option):
+    """C with z(points) = z(points[0]) + C @ z'(points) for the scheme's own discrete
+    solution of z' = f, or None where the scheme gives no such explicit map.
+
+    Radau collocation (and backward differences, its one-point case): on an element
+    [a, b] with nodes a = s_0 < s_1 < ... < s_ncp = b the collocation equations are
+    sum_j D_kj z_j = z'_k (k = 1..ncp, D the Lagrange derivative matrix), so
+    z_k = z_0 + sum_l A_kl z'_l with A = inverse of D[1:, 1:]; each element starts where
+    the one before ended. The columns of ``points[0]`` and of the other element starts
+    are zero. Forward and central differences and Legendre collocation (whose element
+    ends are extrapolated, not collocated) return None."""
+    pts = np.asarray(points, dtype=float)
+    ends = np.asarray(elements, dtype=float)
+    if isinstance(option, FiniteDifference):
+        if option.scheme != "backward":
+            return None
+    elif not (isinstance(option, Collocation) and option.scheme == "radau"):
+        return None
+    index = {p: i for i, p in enumerate(pts.tolist())}
+    C = np.zeros((len(pts), len(pts)))
+    for a, b in zip(ends[:-1], ends[1:]):
+        h = b - a
+        tol = 1e-12 * max(1.0, abs(h))
+        sel = np.nonzero((pts > a + tol) & (pts <= b + tol))[0]
+        local = np.concatenate(([0.0], (pts[sel] - a) / h))
+        A = h * np.linalg.inv(lagrange_derivative_matrix(local)[1:, 1:])
+        start = C[index[a]]
+        for k, row in enumerate(sel):
+            C[row] = start
+            C[row, sel] += A[k]
+    return C

@@ -450,13 +450,17 @@ def test_exposure_on_element_ends_halves_the_kernel_inputs_and_survives_copies(c
     time = Collocation(nfe=4, ncp=2)
     sizes = {}
     for mission in (SearchMission(), ends):
-        tr = transcribe(mission.build("min_risk", mission_time_s=600.0), time=time,
-                        samples=MonteCarlo(8), measure_form="kernel")
-        (_, _, kernel), = tr.kernels.values()
-        sizes[mission.exposure_nodes] = (kernel.N, kernel.n, len(tr.grid[tr.model.tau]))
+        for states in ("inputs", "integrated"):
+            tr = transcribe(mission.build("min_risk", mission_time_s=600.0), time=time,
+                            samples=MonteCarlo(8), measure_form="kernel", kernel_states=states)
+            (_, _, kernel), = tr.kernels.values()
+            sizes[mission.exposure_nodes, states] = (kernel.N, kernel.n, len(tr.grid[tr.model.tau]))
     # 9 grid points (0 and 2 Radau points in each of 4 elements); Radau weighs the 8
-    # collocation points, the trapezoid the 5 element ends
-    assert sizes == {"scheme": (8, 24, 9), "ends": (5, 15, 9)}
+    # collocation points, the trapezoid the 5 element ends. Integrated: x, y formed from
+    # the headings, which the ODEs need at the 8 collocation points (and "ends" at the
+    # start too: all 9), plus x and y at the start
+    assert sizes == {("scheme", "inputs"): (8, 24, 9), ("ends", "inputs"): (5, 15, 9),
+                     ("scheme", "integrated"): (8, 10, 9), ("ends", "integrated"): (5, 11, 9)}
 
 
 def test_build_with_lifted_ripples_gives_each_vehicle_its_ripple_variable(capsys):

@@ -84,7 +84,10 @@ def test_shorten_descends_in_time_and_meets_the_risk(capsys):
         assert t < best
         if status == "Solve_Succeeded" and risk <= mission.risk:
             best = t
-    assert [s for s in lines if "shorten step" in s] == lines[:len(times)]
+    # the pass's first line says how the risk is evaluated, then one line per step
+    assert lines[0].startswith("  risk kernel: 72 inputs (x1, y1, psi1 at 24 time points); 64 samples")
+    steps = lines[1:]
+    assert [s for s in steps if "shorten step" in s] == steps[:len(times)]
     assert r.iterations_total == sum(x[3] for x in r.history)
 
 
@@ -306,9 +309,14 @@ def test_a_pass_whose_plan_misses_on_fresh_samples_stops_early(monkeypatch, earl
         assert f"T = {r.rounds[0][1]:.2f} s validated" in stops[0]
         # the first pass's plan was validated once (early), not again at the pass's end
         assert calls.count(r.rounds[0][1]) == 1
-        # it stopped at the first plan meeting R in sample: every step before it missed R
+        # it stopped at the first accepted plan (a converged solve meeting R in sample)
+        # with a risk of at least early_stop x R: every step before it failed, missed R
+        # or was below that floor
         risks = [float(re.search(r"minimised risk ([0-9.]+)", ln).group(1)) for ln in steps]
-        assert risks[-1] <= mission.risk and all(x > mission.risk for x in risks[:-1])
+        floor = early_stop * mission.risk
+        assert floor <= risks[-1] <= mission.risk and "Solve_Succeeded" in steps[-1]
+        assert all("Solve_Succeeded" not in ln or x > mission.risk or x < floor
+                   for x, ln in zip(risks[:-1], steps[:-1]))
     else:
         assert not stops and len(steps) > 1
     with pytest.raises(ModelError, match="early_stop = 2"):

@@ -201,6 +201,38 @@ def test_numba_backend_on_the_tracking_model_agrees():
 
 
 @needs_numba
+@pytest.mark.parametrize("seed", [0, 1])
+def test_parallel_numba_kernel_gives_the_serial_results_to_the_bit(seed, monkeypatch):
+    """The loop over the time points on numba's threads (prange) writes the same jets,
+    and the kernel the same value, gradient and Hessian, as the serial loop."""
+    _, measure = every_function_model()
+    integ, z, thetas = kernels.match(measure)
+    rng = np.random.default_rng(seed)
+    N, M = 40, 30
+    args = (measure, integ, z, thetas, np.sort(rng.uniform(0, 1, N)), rng.uniform(0.5, 1.5, N) / N,
+            np.column_stack([rng.uniform(0.5, 1.5, M), rng.uniform(-1, 1, M)]), np.full(M, 1.0 / M))
+    serial = kernels.IntegralExpectationKernel(*args, chunk=16, parallel=False)
+    par = kernels.IntegralExpectationKernel(*args, chunk=16, parallel=True)
+    assert (serial.parallel, par.parallel) == (False, True)
+    assert "prange" in open(par._compiled[0].__file__).read()
+    assert "prange" not in open(serial._compiled[0].__file__).read()
+    u = 0.3 + 0.4 * rng.standard_normal(serial.n)
+    for a, b in zip(serial.evaluate(u), par.evaluate(u)):
+        np.testing.assert_array_equal(a, b)
+    assert serial.value(u + 0.01) == par.value(u + 0.01)
+    # "auto": threads only on grids of PARALLEL_MIN_POINTS pairs or more
+    assert kernels.IntegralExpectationKernel(*args).parallel is False
+    import numba
+
+    monkeypatch.setattr(kernels, "PARALLEL_MIN_POINTS", N * M)
+    assert kernels.IntegralExpectationKernel(*args).parallel is (numba.config.NUMBA_NUM_THREADS > 1)
+    with pytest.raises(Exception, match="parallel must be 'auto', True or False"):
+        kernels.IntegralExpectationKernel(*args, parallel="yes")
+    # the numpy jets have no threads of their own
+    assert kernels.IntegralExpectationKernel(*args, backend="numpy", parallel=True).parallel is False
+
+
+@needs_numba
 def test_numba_backend_reads_parameters_at_evaluation_time():
     m, measure = every_function_model()
     kn, kc = _direct_kernel(measure, "numpy"), _direct_kernel(measure, "numba")

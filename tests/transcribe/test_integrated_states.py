@@ -1,0 +1,157 @@
+"""Kernels that form the states the time scheme integrates (kernel_states="integrated")."""
+
+import numpy as np
+import pyomo.environ as pyo
+import pytest
+
+import infmcm as im
+from infmcm.errors import ModelError
+from infmcm.transcribe import kernels, quadrature
+from infmcm.transcribe.options import Collocation, FiniteDifference
+from infmcm.transcribe.pyomo_model import transcribe
+
+
+def vehicle_model(min_time=False, risk=0.5):
+    """A vehicle at speed T (the mission time on tau in [0, 1]) steered by its heading
+    rate r; the exposure to a target at the random point w depends on (x, y, psi)."""
+    m = im.InfiniteModel("vehicle")
+    m.t = im.InfiniteParameter(im.Interval(0, 1))
+    m.w = im.RandomParameter(im.Uniform((0.2, -0.6), (1.2, 0.6)))
+    m.T = im.Var(bounds=(0.5, 4.0), start=1.5) if min_time else im.Parameter(1.5)
+    m.x = im.InfiniteVar(m.t, start=lambda t: 1.5 * t)
+    m.y = im.InfiniteVar(m.t, start=0.0)
+    m.psi = im.InfiniteVar(m.t, bounds=(-3, 3), start=0.0)
+    m.r = im.InfiniteVar(m.t, bounds=(-4, 4), start=0.0)
+    m.dx = im.Constraint(im.deriv(m.x, m.t) == m.T * im.cos(m.psi))
+    m.dy = im.Constraint(m.T * im.sin(m.psi) == im.deriv(m.y, m.t))  # either side
+    m.dpsi = im.Constraint(im.deriv(m.psi, m.t) == m.T * m.r)
+    m.x0 = im.Constraint(m.x(0) == 0)
+    m.y0 = im.Constraint(m.y(0) == 0)
+    m.psi0 = im.Constraint(m.psi(0) == 0.3)
+    gamma = 6.0 * im.exp(-((m.x - m.w[0]) ** 2 + (m.y - m.w[1]) ** 2) / 0.1) * (1.0 + 0.2 * im.cos(m.psi))
+    risk_expr = im.expect(im.exp(-im.integral(m.T * gamma, m.t)), m.w, form="kernel")
+    if min_time:
+        m.risk = im.Constraint(risk_expr <= risk)
+        m.obj = im.Objective(m.T + 0.01 * im.integral(m.r ** 2, m.t))
+    else:
+        m.obj = im.Objective(risk_expr + 0.01 * im.integral(m.r ** 2, m.t))
+    return m
+
+
+GRID = dict(time=Collocation(nfe=4, ncp=2), samples=im.MonteCarlo(12, seed=1))
+
+
+def _kernel(model, **kw):
+    t = transcribe(model, **{**GRID, "kernel_states": "integrated", **kw})
+    ((_, out, kern),) = t.kernels.values()
+    v0 = np.array([v.value for v in out.parent_block().inputs.values()])
+    return t, out, kern, v0
+
+
+# ---------------------------------------------------------------- the integration map
+@pytest.mark.parametrize("ncp", [1, 2, 3, 5])
+def test_cumulative_matrix_integrates_the_schemes_polynomials_exactly(ncp):
+    """On Radau elements of unequal length, z(t) - z(0) = C z'(t) for every polynomial z
+    of degree <= ncp (what the collocation polynomial reproduces), and the last row of
+    C holds the Radau quadrature weights."""
+    mod = transcribe(vehicle_model(), time=Collocation(nfe=3, ncp=ncp), samples=im.MonteCarlo(2))
+    tau = mod.model.t
+    pts, ends = mod.points[tau], mod.elements[tau]
+    C = mod.cumulative_matrix(tau)
+    assert C.shape == (len(pts), len(pts)) and not C[:, 0].any()
+    for k in range(ncp + 1):
+        z, dz = pts ** k, (k * pts ** (k - 1) if k else np.zeros_like(pts))
+        np.testing.assert_allclose(z - z[0], C @ dz, atol=1e-14)
+    np.testing.assert_allclose(C[-1], quadrature.weights(pts, ends, Collocation(3, ncp)), atol=1e-15)
+    if ncp == 2:  # a degree-3 solution is not the collocation polynomial
+        assert np.abs((pts ** 3 - C @ (3 * pts ** 2))).max() > 1e-4
+
+
+def test_cumulative_matrix_of_backward_differences_and_of_the_schemes_without_one():
+    pts = np.array([0.0, 0.25, 0.5, 1.0])
+    C = quadrature.cumulative_matrix(pts, pts, FiniteDifference(3))
+    np.testing.assert_allclose(C, [[0, 0, 0, 0], [0, 0.25, 0, 0], [0, 0.25, 0.25, 0], [0, 0.25, 0.25, 0.5]])
+    for opt in (FiniteDifference(3, "forward"), FiniteDifference(3, "central"),
+                Collocation(3, 2, "legendre")):
+        assert quadrature.cumulative_matrix(pts, pts, opt) is None
+
+
+def test_the_map_solves_pyomo_daes_collocation_equations():
+    """States formed by the kernel from arbitrary headings satisfy the Pyomo model's own
+    discretisation equations and ODEs to rounding: the kernel's x, y are the model's."""
+    t, out, kern, v0 = _kernel(vehicle_model())
+    assert isinstance(kern, kernels.IntegratedStatesKernel)
+    rng = np.random.default_rng(0)
+    v = v0.copy()
+    v[: len(kern.P)] = rng.uniform(-2, 2, len(kern.P))  # headings at the kernel's points
+    v[len(kern.P):len(kern.P) + 2] = [0.4, -0.2]  # x, y at tau = 0
+    u = kern.inner_inputs(v).reshape(kern.inner.N, 3)
+    m, pm, grid = t.model, t.pyomo, t.grid[t.model.t]
+    kept = [g for g, k in zip(grid, kern.inner.keep) if k]
+    for var, col in ((m.x, 0), (m.y, 1), (m.psi, 2)):
+        for g, val in zip(kept, u[:, col]):
+            t.vars[var][g].set_value(val)
+    t.vars[m.x][grid[0]].set_value(0.4)
+    t.vars[m.y][grid[0]].set_value(-0.2)
+    t.vars[m.psi][grid[0]].set_value(0.3)
+    for var, f in ((m.x, np.cos), (m.y, np.sin)):
+        dv = t.derivs[(id(var), (id(m.t),))]
+        for g in grid:
+            dv[g].set_value(1.5 * f(t.vars[m.psi][g].value))
+    checked = 0
+    for con in pm.component_objects(pyo.Constraint, active=True):
+        if con.name not in ("dx_dt_disc_eq", "dy_dt_disc_eq", "dx", "dy"):
+            continue
+        for c in con.values():
+            assert abs(pyo.value(c.body) - pyo.value(c.upper if c.upper is not None else c.lower)) < 1e-12
+            checked += 1
+    assert checked >= 2 * 2 * (len(grid) - 1)  # both states' collocation equations and ODEs
+
+
+def test_kernel_sizes_and_which_states_are_integrated():
+    t, _, kern, _ = _kernel(vehicle_model())
+    N = kern.inner.N
+    assert [kern.inner.z[k].name for k in kern.elim] == ["x", "y"]
+    assert [kern.inner.z[k].name for k in kern.kept] == ["psi"]
+    assert (kern.inner.n, kern.n) == (3 * N, N + 2)  # psi at N points, x(0), y(0)
+    assert not kern.thetas  # T is a Parameter here
+    _, _, kt, _ = _kernel(vehicle_model(min_time=True))
+    assert [v.name for v in kt.thetas] == ["T"] and kt.n == N + 3  # T enters the ODEs too
+    _, _, plain, _ = _kernel(vehicle_model(), kernel_states="inputs")
+    assert isinstance(plain, kernels.IntegralExpectationKernel) and plain.n == 3 * N
+    ((_, _, default),) = transcribe(vehicle_model(), **GRID).kernels.values()
+    assert isinstance(default, kernels.IntegralExpectationKernel)  # "inputs" is the default
+    # psi' = T r: r is not an input of the kernel, so psi stays one; Legendre has no map
+    _, _, leg, _ = _kernel(vehicle_model(), time=Collocation(nfe=4, ncp=2, scheme="legendre"))
+    assert isinstance(leg, kernels.IntegralExpectationKernel)
+    with pytest.raises(ModelError, match="kernel_states = 'states'.*'integrated'.*'inputs'"):
+        transcribe(vehicle_model(), kernel_states="states", **GRID)
+
+
+@pytest.mark.parametrize("min_time", [False, True])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_integrated_kernel_derivatives_agree_with_finite_differences(min_time, seed):
+    _, _, kern, v0 = _kernel(vehicle_model(min_time=min_time))
+    rng = np.random.default_rng(seed)
+    v = v0 + 0.2 * rng.standard_normal(v0.size)
+    R, g, H = kern.evaluate(v)
+    assert kern.value(v) == R
+    d = rng.standard_normal(v.size)
+    h = 1e-6
+    fd_g = (kern.value(v + h * d) - kern.value(v - h * d)) / (2 * h)
+    assert fd_g == pytest.approx(g @ d, rel=1e-8)
+    fd_h = (kern.evaluate(v + h * d)[1] - kern.evaluate(v - h * d)[1]) / (2 * h)
+    np.testing.assert_allclose(fd_h, H @ d, rtol=1e-6, atol=1e-7 * np.abs(H @ d).max())
+    np.testing.assert_allclose(H, H.T, atol=1e-13 * np.abs(H).max())
+
+
+@pytest.mark.parametrize("min_time", [False, True])
+def test_integrated_and_input_states_reach_the_same_optimum(min_time):
+    opts = dict(**GRID, progress=False, options={"tol": 1e-9})
+    ri = vehicle_model(min_time).solve(kernel_states="integrated", **opts)
+    rs = vehicle_model(min_time).solve(kernel_states="inputs", **opts)
+    assert ri.objective == pytest.approx(rs.objective, rel=1e-6)
+    for name in ("x", "y", "psi"):
+        np.testing.assert_allclose(ri.value(getattr(ri.model, name)), rs.value(getattr(rs.model, name)),
+                                   atol=1e-5)
+    assert ri.measure_forms() == rs.measure_forms()
