@@ -1,7 +1,7 @@
 """Where an IPOPT iteration's time goes on a mission solve: IPOPT's own timing statistics per iteration.
 
     .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
-        [--element-s 40] [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs]
+        [--element-s 40] [--exposure-nodes scheme|ends] [--kernel-states inputs|integrated]
 
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
 solve's mission time (``SearchMission.initial_mission_time``) on the default time grid

@@ -2,7 +2,7 @@
 
     infmcm list SCENARIO.py
     infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N | --element-s S]
-               [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs] [--n-samples M]
+               [--exposure-nodes scheme|ends] [--kernel-states inputs|integrated] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
                [--meet tighten|relax|none] [--rule sobol|halton|lattice|mc]
                [--out DIR] [--json FILE] [--quiet]
@@ -94,7 +94,7 @@ def _parser():
                      help="where the exposure integral is summed: 'scheme' (every collocation "
                           "point) or 'ends' (the trapezoid on the element ends: half the kernel's "
                           "time points); SearchMission(exposure_nodes=...), default the scenario's")
-    run.add_argument("--kernel-states", choices=("integrated", "inputs"),
+    run.add_argument("--kernel-states", choices=("inputs", "integrated"),
                      help="the risk kernel's inputs: 'inputs' (x, y, heading all inputs; the "
                           "default) or 'integrated' (x, y formed inside the kernel from the "
                           "headings); SearchMission.solve(kernel_states=...)")

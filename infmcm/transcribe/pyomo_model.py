@@ -40,7 +40,7 @@ from .options import Collocation, FiniteDifference
 
 
 #: the choices of ``transcribe(kernel_states=...)``
-KERNEL_STATES = ("integrated", "inputs")
+KERNEL_STATES = ("inputs", "integrated")
 
 
 @dataclass
@@ -597,8 +597,9 @@ def transcribe(
     (``kernel_states``: see :func:`infmcm.solve.solve`)."""
     model.validate()
     if kernel_states not in KERNEL_STATES:
-        raise ModelError(f"kernel_states = {kernel_states!r}: choose 'integrated' (kernels form "
-                         "the states the time scheme integrates) or 'inputs' (every state an input)")
+        raise ModelError(f"kernel_states = {kernel_states!r}: choose 'inputs' (every state a "
+                         "kernel input, the default) or 'integrated' (kernels form the states the "
+                         "time scheme integrates)")
     t = Transcription(
         model=model,
         pyomo=pyo.ConcreteModel(name=model.name),

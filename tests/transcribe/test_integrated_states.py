@@ -124,7 +124,7 @@ def test_kernel_sizes_and_which_states_are_integrated():
     # psi' = T r: r is not an input of the kernel, so psi stays one; Legendre has no map
     _, _, leg, _ = _kernel(vehicle_model(), time=Collocation(nfe=4, ncp=2, scheme="legendre"))
     assert isinstance(leg, kernels.IntegralExpectationKernel)
-    with pytest.raises(ModelError, match="kernel_states = 'states'.*'integrated'.*'inputs'"):
+    with pytest.raises(ModelError, match="kernel_states = 'states'.*'inputs'.*'integrated'"):
         transcribe(vehicle_model(), kernel_states="states", **GRID)
 
 
