@@ -1,7 +1,7 @@
 """Where an IPOPT iteration's time goes on a mission solve: IPOPT's own timing statistics per iteration.
 
     .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
-        [--element-s 40] [--exposure-nodes scheme|ends] [--kernel-states inputs|integrated]
+        [--element-s 40] [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs]
 
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
 solve's mission time (``SearchMission.initial_mission_time``) on the default time grid
@@ -17,7 +17,7 @@ linear algebra (``PDSystemSolverTotal``: MUMPS on the KKT system). IPOPT's entri
 CPU seconds of the whole process: where the kernel runs on numba's threads they count
 each thread, so the wall-clock seconds per iteration are printed too. Then it times the
 kernel's own ``evaluate`` (value, gradient, structured Hessian) at the start point.
-``--kernel-states``: the solve's ``kernel_states`` (default 'inputs').
+``--kernel-states``: the solve's ``kernel_states`` (default 'integrated').
 Set ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` for one BLAS thread. Not part of the
 test run (about 10 s).
 """
@@ -45,7 +45,7 @@ SIZES = ["Total number of variables", "Total number of equality constraints",
          "Number of nonzeros in Lagrangian Hessian"]
 
 
-def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", kernel_states="inputs"):
+def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", kernel_states="integrated"):
     import paper_sand_ripples as paper
 
     from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
@@ -88,8 +88,8 @@ def main(argv=None):
     add_element_s(ap)
     ap.add_argument("--exposure-nodes", choices=("scheme", "ends"), default="scheme",
                     help="the exposure integral's nodes (SearchMission(exposure_nodes=...))")
-    ap.add_argument("--kernel-states", choices=("inputs", "integrated"), default="inputs",
-                    help="the solve's kernel_states (integrated: x, y formed inside the kernel)")
+    ap.add_argument("--kernel-states", choices=("integrated", "inputs"), default="integrated",
+                    help="the solve's kernel_states (inputs: x, y, psi all kernel inputs)")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:

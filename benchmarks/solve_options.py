@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,integrated,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends,ends30] [--case 1]
+        [--sets default,inputs,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends,ends30] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
@@ -11,8 +11,9 @@ risk; a few of them wander for hundreds of iterations to a worse local minimum, 
 last steps shorten the mission by well under 1 % each. The option sets (``SETS``):
 
 - ``default``: the solve's defaults;
-- ``integrated``: ``kernel_states`` 'integrated' (the risk kernel forms x and y inside
-  from the headings: one input per vehicle and time point instead of three);
+- ``inputs``: ``kernel_states`` 'inputs' (x, y and the heading of each vehicle all risk
+  kernel inputs at every time point: three inputs per vehicle and time point instead of
+  the default 'integrated''s one; the default before 2026-12-17);
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
   is already good into the interior);
@@ -72,7 +73,7 @@ RISK = 0.10
 #: name -> options added to the case's solve_options (SearchMission.solve keywords)
 SETS = {
     "default": {},
-    "integrated": {"kernel_states": "integrated"},
+    "inputs": {"kernel_states": "inputs"},
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},

@@ -2,7 +2,7 @@
 
     infmcm list SCENARIO.py
     infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N | --element-s S]
-               [--exposure-nodes scheme|ends] [--kernel-states inputs|integrated] [--n-samples M]
+               [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
                [--meet tighten|relax|none] [--rule sobol|halton|lattice|mc]
                [--out DIR] [--json FILE] [--quiet]
@@ -94,10 +94,10 @@ def _parser():
                      help="where the exposure integral is summed: 'scheme' (every collocation "
                           "point) or 'ends' (the trapezoid on the element ends: half the kernel's "
                           "time points); SearchMission(exposure_nodes=...), default the scenario's")
-    run.add_argument("--kernel-states", choices=("inputs", "integrated"),
-                     help="the risk kernel's inputs: 'inputs' (x, y, heading all inputs; the "
-                          "default) or 'integrated' (x, y formed inside the kernel from the "
-                          "headings); SearchMission.solve(kernel_states=...)")
+    run.add_argument("--kernel-states", choices=("integrated", "inputs"),
+                     help="the risk kernel's inputs: 'integrated' (x, y formed inside the kernel "
+                          "from the headings; the default) or 'inputs' (x, y, heading all "
+                          "inputs); SearchMission.solve(kernel_states=...)")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
     run.add_argument("--seed", type=int)
     run.add_argument("--strategy", choices=STRATEGIES,

@@ -157,7 +157,7 @@ def solve(
     samples=None,
     *,
     measure_form="auto",
-    kernel_states="inputs",
+    kernel_states="integrated",
     options=None,
     time_limit=None,
     warm_start=None,
@@ -176,13 +176,12 @@ def solve(
         Sample rule of the random parameters (one rule for all, or per parameter).
     measure_form : "auto" | "expand" | "lift" | "kernel"
         Default form of the measures whose own form is "auto".
-    kernel_states : "inputs" | "integrated"
-        "inputs" (default): every state a measure kernel's integrand uses is an input of
-        the kernel. "integrated": the kernel forms inside itself the states that the time
-        scheme integrates explicitly from its other inputs (``deriv(x, t) == f`` with f
-        of the other inputs; :class:`~infmcm.transcribe.kernels.IntegratedStatesKernel`),
-        so its dense Hessian block has fewer rows (an iteration is cheaper; the solve
-        takes another path, README *Transcription*).
+    kernel_states : "integrated" | "inputs"
+        "integrated" (default): a measure kernel forms inside itself the states that the
+        time scheme integrates explicitly from its other inputs (``deriv(x, t) == f``
+        with f of the other inputs; :class:`~infmcm.transcribe.kernels.IntegratedStatesKernel`),
+        so its dense Hessian block has fewer rows (README *Transcription*). "inputs":
+        every state the kernel's integrand uses is an input of the kernel.
     options : dict
         IPOPT options passed through unchanged (``max_iter``, ``tol``, ``mu_strategy``...).
     time_limit : float

@@ -78,7 +78,7 @@ def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorte
                "samples": rule_named(rule, n_samples, seed=seed)}
     if element_s is not None:  # else SearchMission.solve's default (mission.ELEMENT_S)
         options["element_s"] = float(element_s)
-    if kernel_states is not None:  # else SearchMission.solve's default ('inputs')
+    if kernel_states is not None:  # else SearchMission.solve's default ('integrated')
         options["kernel_states"] = kernel_states
     ref = PAPER.get(vehicles, {}).get(case, {})
     nodes = {} if exposure_nodes is None else {"exposure_nodes": exposure_nodes}

@@ -344,7 +344,7 @@ def test_a_bad_choice_exits_2_naming_the_flag_and_the_choices(flag, bad, choices
     (["--rule", "lattice", "--n-samples", "64", "--seed", "4"], {"rule": "lattice", "n_samples": 64, "seed": 4}),
     (["--element-s", "60"], {"element_s": 60.0}),
     (["--exposure-nodes", "ends"], {"exposure_nodes": "ends"}),
-    (["--kernel-states", "integrated"], {"kernel_states": "integrated"}),
+    (["--kernel-states", "inputs"], {"kernel_states": "inputs"}),
     ([], {}),  # not given: not passed, the scenario's default holds
 ])
 def test_cli_passes_the_rule_to_build_only_when_given(argv, options, monkeypatch, capsys):
@@ -475,7 +475,7 @@ def test_scenario_build_sets_exposure_nodes_on_every_stage(path):
 def test_scenario_build_passes_kernel_states_to_every_solve_only_when_given(path):
     sc = load_scenario(path)
     for case_name in sc.CASES:
-        for given in (None, "integrated"):
+        for given in (None, "inputs"):
             case = sc.build(case_name, **({} if given is None else {"kernel_states": given}))
             solved = case.track_of if case.track_of is not None else case
             assert solved.solve_options.get("kernel_states") == given

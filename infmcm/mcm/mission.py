@@ -431,7 +431,7 @@ class SearchMission:
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
               meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
-              early_stop=None, kernel_states="inputs"):
+              early_stop=None, kernel_states="integrated"):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -665,7 +665,7 @@ class SearchMission:
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
-                    warm_options=None, early_check=None, early=None, kernel_states="inputs"):
+                    warm_options=None, early_check=None, early=None, kernel_states="integrated"):
         """One pass of :meth:`solve` (no meeting rounds). ``early_check``: see
         :meth:`_shorten`; ``early`` the dict it fills ('results', 'validation'), so that
         the pass's validation is not computed twice."""

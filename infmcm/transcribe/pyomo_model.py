@@ -40,7 +40,7 @@ from .options import Collocation, FiniteDifference
 
 
 #: the choices of ``transcribe(kernel_states=...)``
-KERNEL_STATES = ("inputs", "integrated")
+KERNEL_STATES = ("integrated", "inputs")
 
 
 @dataclass
@@ -57,10 +57,9 @@ class Transcription:
     quad: dict = field(default_factory=dict)  #: InfiniteParameter -> quadrature weights
     quad_ends: dict = field(default_factory=dict)  #: InfiniteParameter -> trapezoid on element ends
     elements: dict = field(default_factory=dict)  #: InfiniteParameter -> element boundaries
-    #: "inputs": every state a measure kernel's integrand uses is an input; "integrated":
-    #: kernels form the states the scheme integrates explicitly from the others
-    #: (kernels.IntegratedStatesKernel)
-    kernel_states: str = "inputs"
+    #: "integrated": measure kernels form the states the scheme integrates explicitly from
+    #: the others (kernels.IntegratedStatesKernel); "inputs": every state an input
+    kernel_states: str = "integrated"
     samples: dict = field(default_factory=dict)  #: RandomParameter -> Samples
     vars: dict = field(default_factory=dict)  #: Var / InfiniteVar / Parameter -> Pyomo
     derivs: dict = field(default_factory=dict)  #: (var, wrt) key -> DerivativeVar
@@ -591,15 +590,15 @@ def _sample_rules(model, samples):
 
 def transcribe(
     model: InfiniteModel, time=None, samples=None, measure_form="auto", warm_start=None,
-    kernel_states="inputs",
+    kernel_states="integrated",
 ) -> Transcription:
     """Build the Pyomo model of ``model`` on the given grid and sample rule
     (``kernel_states``: see :func:`infmcm.solve.solve`)."""
     model.validate()
     if kernel_states not in KERNEL_STATES:
-        raise ModelError(f"kernel_states = {kernel_states!r}: choose 'inputs' (every state a "
-                         "kernel input, the default) or 'integrated' (kernels form the states the "
-                         "time scheme integrates)")
+        raise ModelError(f"kernel_states = {kernel_states!r}: choose 'integrated' (kernels form "
+                         "the states the time scheme integrates, the default) or 'inputs' (every "
+                         "state a kernel input)")
     t = Transcription(
         model=model,
         pyomo=pyo.ConcreteModel(name=model.name),

@@ -501,7 +501,7 @@ def test_inline_and_lifted_ripples_give_the_same_kernel_value_and_gradient():
     out = {}
     for mode in ("inline", "lifted"):
         mission = SearchMission(vehicles=paper_fleet(1), seafloor=floor, ripples=mode)
-        tr = transcribe(mission.build("min_risk", mission_time_s=600.0), **grid)
+        tr = transcribe(mission.build("min_risk", mission_time_s=600.0), kernel_states="inputs", **grid)
         ((_, blk, kern),) = tr.kernels.values()
         u0 = np.array([v.value for v in blk.parent_block().inputs.values()])
         out[mode] = (kern, u0, [z.name for z in kern.z])

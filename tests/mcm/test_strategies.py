@@ -85,7 +85,7 @@ def test_shorten_descends_in_time_and_meets_the_risk(capsys):
         if status == "Solve_Succeeded" and risk <= mission.risk:
             best = t
     # the pass's first line says how the risk is evaluated, then one line per step
-    assert lines[0].startswith("  risk kernel: 72 inputs (x1, y1, psi1 at 24 time points); 64 samples")
+    assert lines[0].startswith("  risk kernel: 26 inputs (psi1 at 24 time points, x1, y1 at the start;")
     steps = lines[1:]
     assert [s for s in steps if "shorten step" in s] == steps[:len(times)]
     assert r.iterations_total == sum(x[3] for x in r.history)

@@ -120,11 +120,11 @@ def test_kernel_sizes_and_which_states_are_integrated():
     _, _, plain, _ = _kernel(vehicle_model(), kernel_states="inputs")
     assert isinstance(plain, kernels.IntegralExpectationKernel) and plain.n == 3 * N
     ((_, _, default),) = transcribe(vehicle_model(), **GRID).kernels.values()
-    assert isinstance(default, kernels.IntegralExpectationKernel)  # "inputs" is the default
+    assert isinstance(default, kernels.IntegratedStatesKernel)  # "integrated" is the default
     # psi' = T r: r is not an input of the kernel, so psi stays one; Legendre has no map
     _, _, leg, _ = _kernel(vehicle_model(), time=Collocation(nfe=4, ncp=2, scheme="legendre"))
     assert isinstance(leg, kernels.IntegralExpectationKernel)
-    with pytest.raises(ModelError, match="kernel_states = 'states'.*'inputs'.*'integrated'"):
+    with pytest.raises(ModelError, match="kernel_states = 'states'.*'integrated'.*'inputs'"):
         transcribe(vehicle_model(), kernel_states="states", **GRID)
 
 
