@@ -197,12 +197,13 @@ class SearchMission:
     ``ripples`` says how a rippled floor's heading factor Ripple_z(psi) enters the model.
     'inline' (default): as an expression of the heading inside the exposure's integrand;
     the measure kernel evaluates it once per time point (it does not depend on the
-    sample), and its inputs stay (x, y, psi) per vehicle and time point. 'lifted': one
-    variable per vehicle, zone and time point, defined by its own equation: cheaper for
-    the Pyomo forms of the measure (``measure_form="lift"`` or ``"expand"``, which
-    would repeat the sum for every sample), but each variable is one more input of the
-    kernel (5 instead of 3 per vehicle and time point with two zones; the dense Hessian
-    block grows with the square).
+    sample), and adds no kernel input (per vehicle and time point: the heading with
+    ``solve(kernel_states="integrated")``, the default; x, y, psi with "inputs").
+    'lifted': one variable per vehicle, zone and time point, defined by its own
+    equation: cheaper for the Pyomo forms of the measure (``measure_form="lift"`` or
+    ``"expand"``, which would repeat the sum for every sample), but each variable is one
+    more input of the kernel (with two zones 3 instead of 1, or 5 instead of 3 with
+    "inputs"; the dense Hessian block grows with the square).
 
     ``exposure_nodes`` says where the exposure integral is summed (``integral(...,
     nodes=...)``): 'scheme' (default), at every Radau point with the collocation weights;
