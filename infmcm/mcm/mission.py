@@ -490,6 +490,11 @@ class SearchMission:
         start (default :meth:`initial_mission_time`, from the flat-floor sweep width);
         with 'shorten', a long start time that meets the risk easily is cut down.
 
+        ``kernel_states`` (:func:`infmcm.solve.solve`): 'integrated' (default), the risk
+        kernel forms x and y from the headings (one input per vehicle and time point);
+        'inputs', x, y and the heading are all inputs (the path before 2026-12-17). The
+        log's first line of each pass says which inputs the kernel got.
+
         ``early_stop`` (with 'shorten', validation and meeting rounds left): in each pass
         that another round may follow, the first accepted plan whose in-sample risk is
         at least ``early_stop`` x the pass's asked risk is validated at once (as the
