@@ -130,19 +130,14 @@ def test_kernel_sizes_and_which_states_are_integrated():
 
 @pytest.mark.parametrize("min_time", [False, True])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_integrated_kernel_derivatives_agree_with_finite_differences(min_time, seed):
+def test_integrated_kernel_derivatives_agree_with_finite_differences(min_time, seed, check_derivatives):
     _, _, kern, v0 = _kernel(vehicle_model(min_time=min_time))
     rng = np.random.default_rng(seed)
     v = v0 + 0.2 * rng.standard_normal(v0.size)
-    R, g, H = kern.evaluate(v)
+    R, _, H = kern.evaluate(v)
     assert kern.value(v) == R
     d = rng.standard_normal(v.size)
-    h = 1e-6
-    fd_g = (kern.value(v + h * d) - kern.value(v - h * d)) / (2 * h)
-    assert fd_g == pytest.approx(g @ d, rel=1e-8)
-    fd_h = (kern.evaluate(v + h * d)[1] - kern.evaluate(v - h * d)[1]) / (2 * h)
-    np.testing.assert_allclose(fd_h, H @ d, rtol=1e-6, atol=1e-7 * np.abs(H @ d).max())
-    np.testing.assert_allclose(H, H.T, atol=1e-13 * np.abs(H).max())
+    check_derivatives(kern, v, d, 1e-6, hess_atol=1e-7, sym_atol=1e-13 * np.abs(H).max())
 
 
 @pytest.mark.parametrize("min_time", [False, True])

@@ -57,18 +57,12 @@ def test_kernel_value_equals_the_pyomo_expression():
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_kernel_derivatives_agree_with_finite_differences(seed):
+def test_kernel_derivatives_agree_with_finite_differences(seed, check_derivatives):
     _, _, kern, u0 = _kernel(tracking_model("kernel"))
     rng = np.random.default_rng(seed)
     u = u0 + 0.3 * rng.standard_normal(u0.size)
-    R, g, H = kern.evaluate(u)
     d = rng.standard_normal(u.size)
-    h = 1e-5
-    fd_g = (kern.evaluate(u + h * d)[0] - kern.evaluate(u - h * d)[0]) / (2 * h)
-    assert fd_g == pytest.approx(g @ d, rel=1e-8)
-    fd_h = (kern.evaluate(u + h * d)[1] - kern.evaluate(u - h * d)[1]) / (2 * h)
-    np.testing.assert_allclose(fd_h, H @ d, rtol=1e-6, atol=1e-8 * np.abs(H @ d).max())
-    np.testing.assert_allclose(H, H.T, atol=1e-13)
+    check_derivatives(kern, u, d, 1e-5, value=lambda x: kern.evaluate(x)[0])
 
 
 def test_kernel_and_lift_reach_the_same_optimum():
@@ -156,20 +150,13 @@ def _u(kern, seed):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("seed", [0, 1])
-def test_every_function_derivatives_agree_with_finite_differences(backend, seed):
+def test_every_function_derivatives_agree_with_finite_differences(backend, seed, check_derivatives):
     _, measure = every_function_model()
     kern = _direct_kernel(measure, backend)
     assert kern.backend == backend and kern.Kz == 2 and kern.nth == 1
     u = _u(kern, seed)
-    R, g, H = kern.evaluate(u)
-    rng = np.random.default_rng(10 + seed)
-    d = rng.standard_normal(u.size)
-    h = 1e-5
-    fd_g = (kern.value(u + h * d) - kern.value(u - h * d)) / (2 * h)
-    assert fd_g == pytest.approx(g @ d, rel=1e-8)
-    fd_h = (kern.evaluate(u + h * d)[1] - kern.evaluate(u - h * d)[1]) / (2 * h)
-    np.testing.assert_allclose(fd_h, H @ d, rtol=1e-6, atol=1e-8 * np.abs(H @ d).max())
-    np.testing.assert_allclose(H, H.T, atol=1e-13)
+    d = np.random.default_rng(10 + seed).standard_normal(u.size)
+    check_derivatives(kern, u, d, 1e-5)
 
 
 def _agree(a, b, rel=1e-12):
