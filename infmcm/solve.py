@@ -8,6 +8,8 @@ raises :class:`~infmcm.errors.SolveError` carrying the results.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import io
 import os
 import sys
@@ -165,6 +167,7 @@ def solve(
     progress_every=0.0,
     tee=False,
     check=True,
+    blas_threads=1,
 ):
     """Transcribe ``model`` and solve it with IPOPT.
 
@@ -194,10 +197,15 @@ def solve(
         Show IPOPT's own output.
     check : bool
         Raise :class:`SolveError` when the status is not OPTIMAL.
+    blas_threads : int | None
+        Threads of the BLAS libraries (numpy's, scipy's, IPOPT's) during the transcription
+        and the solve, set through ``threadpoolctl`` and restored afterwards; None leaves
+        them as they are. Default 1: the matrices of an iteration are small, and a second BLAS thread
+        competed with the kernel's numba threads (paper case 1, one vehicle, 2 cores:
+        75.3 ms an iteration with two BLAS threads, 58.4 ms with one, README
+        *Transcription*); it also makes the solve path independent of the machine's
+        BLAS threads.
     """
-    from .results import Results
-    from .transcribe.pyomo_model import transcribe
-
     opts = dict(options or {})
     # IPOPT relaxes bounds by bound_relax_factor while it iterates; project the final point
     # back, so that no returned value violates a declared bound (Pyomo warns on each one).
@@ -208,7 +216,25 @@ def solve(
         time_limit = float(opts.pop("max_wall_time"))
     if time_limit is not None and not time_limit > 0:
         raise ModelError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    if blas_threads is not None and not (isinstance(blas_threads, int) and not isinstance(blas_threads, bool)
+                                         and blas_threads >= 1):
+        raise ModelError(f"blas_threads = {blas_threads!r}: give a whole number of threads >= 1, "
+                         "or None to leave the BLAS libraries' threads as they are")
     solver = _check_cyipopt()
+    limits = contextlib.nullcontext()
+    if blas_threads is not None:
+        from threadpoolctl import threadpool_limits
+
+        limits = threadpool_limits(limits=blas_threads, user_api="blas")
+    with limits:  # the transcription evaluates the kernels too (their start values)
+        return _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kernel_states,
+                                     time_limit, warm_start, progress, progress_every, tee, check)
+
+
+def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kernel_states, time_limit,
+                          warm_start, progress, progress_every, tee, check):
+    from .results import Results
+    from .transcribe.pyomo_model import transcribe
 
     t0 = _time.perf_counter()
     tr = transcribe(model, time=time, samples=samples, measure_form=measure_form, warm_start=warm_start,

@@ -250,6 +250,34 @@ def test_time_limit_arguments():
         m.solve(time=im.Collocation(2, 2), progress=False, time_limit=5, options={"max_wall_time": 5})
 
 
+def _blas_threads():
+    from threadpoolctl import threadpool_info
+
+    return {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+
+def test_blas_threads_are_limited_while_ipopt_runs_and_restored(monkeypatch):
+    import infmcm.solve as solve_mod
+
+    m = _mean_model(0.0, 1.0)
+    before = _blas_threads()
+    assert before  # numpy's BLAS at least
+    seen = []
+    real = solve_mod._Progress.__call__
+    monkeypatch.setattr(solve_mod._Progress, "__call__",
+                        lambda self, *a: seen.append(_blas_threads()) or real(self, *a))
+    m.solve(samples=im.MonteCarlo(4), progress=False)
+    assert seen and all(set(s.values()) == {1} for s in seen)  # default blas_threads=1
+    after = _blas_threads()  # the solve may load more BLAS libraries (IPOPT's)
+    assert {k: after[k] for k in before} == before
+    seen.clear()
+    m.solve(samples=im.MonteCarlo(4), progress=False, blas_threads=None)
+    assert seen and all(s[k] == after[k] for s in seen for k in after)
+    for bad in (0, 1.5, True, "1"):
+        with pytest.raises(ModelError, match="blas_threads = .*whole number of threads >= 1"):
+            m.solve(samples=im.MonteCarlo(4), progress=False, blas_threads=bad)
+
+
 def test_statuses_other_than_optimal_are_not_success():
     assert [s for s in SolveStatus if s.success] == [SolveStatus.OPTIMAL]
 

@@ -432,7 +432,7 @@ class SearchMission:
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
               meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
-              early_stop=None, kernel_states="integrated"):
+              early_stop=None, kernel_states="integrated", blas_threads=1):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -494,6 +494,8 @@ class SearchMission:
         kernel forms x and y from the headings (one input per vehicle and time point);
         'inputs', x, y and the heading are all inputs (the path before 2026-12-17). The
         log's first line of each pass says which inputs the kernel got.
+        ``blas_threads``: the BLAS threads while IPOPT runs (:func:`infmcm.solve.solve`,
+        default 1; None leaves them).
 
         ``early_stop`` (with 'shorten', validation and meeting rounds left): in each pass
         that another round may follow, the first accepted plan whose in-sample risk is
@@ -530,7 +532,7 @@ class SearchMission:
                   validation_factor=validation_factor, time_limit=time_limit, check=check,
                   strategy=strategy, risk_band=risk_band, time_tol=time_tol, max_steps=max_steps,
                   log=log, measure_form=measure_form, start_time_s=start_time_s,
-                  warm_options=warm_options, kernel_states=kernel_states)
+                  warm_options=warm_options, kernel_states=kernel_states, blas_threads=blas_threads)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -671,7 +673,8 @@ class SearchMission:
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
-                    warm_options=None, early_check=None, early=None, kernel_states="integrated"):
+                    warm_options=None, early_check=None, early=None, kernel_states="integrated",
+                    blas_threads=1):
         """One pass of :meth:`solve` (no meeting rounds). ``early_check``: see
         :meth:`_shorten`; ``early`` the dict it fills ('results', 'validation'), so that
         the pass's validation is not computed twice."""
@@ -693,7 +696,7 @@ class SearchMission:
         kw = dict(time=time, samples=samples, options=opts, progress=progress,
                   time_limit=time_limit, check=check, measure_form=measure_form,
                   kernel_states=kernel_states, grid_for=grid_for,
-                  warm_options=warm_options)
+                  warm_options=warm_options, blas_threads=blas_threads)
         history = []
         if strategy == "direct":
             model = self.build("min_time", mission_time_s=first_tf)

@@ -130,6 +130,7 @@ class IntegralExpectationKernel:
         self.chunk = chunk or int(min(len(self.p), max(16, round(8000 / max(1, self.N)))))
         self._u = None
         self._cache = None
+        self._jets = None  # (u, the jets of each chunk) from value(), for evaluate(u)
         self._compiled = None
         #: seconds spent generating the source and compiling it (or loading numba's cache)
         self.compile_seconds = 0.0
@@ -315,7 +316,11 @@ class IntegralExpectationKernel:
         return leaf
 
     def value(self, u):
-        """R alone at inputs u: plain arrays, no derivatives (IPOPT's line-search trials)."""
+        """R alone at inputs u (IPOPT's line-search trials). The numba backend computes the
+        integrand's jets here and keeps them for :meth:`evaluate` at the same u: IPOPT
+        asks for the derivatives at the trial point it accepts, and the jets cost about
+        1.4 times the plain values (which they include), so an accepted trial saves the
+        values' pass (case 1, 144 x 512: 14 of 34 ms)."""
         u = np.asarray(u, dtype=float)
         if self._u is not None and np.array_equal(u, self._u):
             return self._cache[0]
@@ -323,6 +328,17 @@ class IntegralExpectationKernel:
         zvals = u[: N * Kz].reshape(N, Kz)
         theta = u[N * Kz:]
         R = 0.0
+        if self.backend == "numba":
+            chunks = []
+            for a in range(0, len(self.p), self.chunk):
+                pts = self.points[a:a + self.chunk]
+                jets = self._compiled_jets(zvals, theta, pts)
+                chunks.append(jets)
+                E = self.q @ jets[0]
+                fj = JetEvaluator(self._leaf_f(E, theta, pts, seeds=False)).evaluate(self.measure.body)
+                R += float(self.p[a:a + self.chunk] @ np.broadcast_to(fj.v, (len(pts),)))
+            self._jets = (u.copy(), chunks)
+            return R
         step = max(self.chunk, 4096)
         for a in range(0, len(self.p), step):
             pts = self.points[a:a + step]
@@ -332,26 +348,40 @@ class IntegralExpectationKernel:
             R += float(pw @ np.broadcast_to(fj.v, (len(pw),)))
         return R
 
-    def evaluate(self, u):
-        """(R, gradient (n,), Hessian (n, n)) at inputs u = (z by time then variable, theta)."""
+    def evaluate(self, u, project=None):
+        """(R, gradient (n,), Hessian (n, n)) at inputs u = (z by time then variable, theta).
+
+        ``project``: a matrix P (n, m); the Hessian returned is then P^T H P (m, m),
+        assembled in the m columns (the dense part as (G P)^T D (G P), the block-diagonal
+        part block by block) without forming H; the gradient stays the one over u.
+        Projected results are not cached."""
         u = np.asarray(u, dtype=float)
-        if self._u is not None and np.array_equal(u, self._u):
+        if project is None and self._u is not None and np.array_equal(u, self._u):
             return self._cache
         N, Kz, nth, n = self.N, self.Kz, self.nth, self.n
+        P = None if project is None else np.asarray(project, dtype=float)
+        if P is not None and P.shape[0] != n:
+            raise TranscriptionError(f"kernel projection has {P.shape[0]} rows for {n} inputs")
+        m = n if P is None else P.shape[1]
         zvals = u[: N * Kz].reshape(N, Kz)
         theta = u[N * Kz:]
         R = 0.0
         grad = np.zeros(n)
-        H = np.zeros((n, n))
+        H = np.zeros((m, m))
+        ctP = np.zeros((m, nth)) if P is not None else None
+        kept = self._jets[1] if self._jets is not None and np.array_equal(u, self._jets[0]) else None
+        self._jets = None
         block = np.zeros((N, Kz, Kz))
         cross = np.zeros((N, Kz, nth))
         tt = np.zeros((nth, nth))
         numba = self.backend == "numba"
-        for a in range(0, len(self.p), self.chunk):
+        for c, a in enumerate(range(0, len(self.p), self.chunk)):
             pts = self.points[a:a + self.chunk]
             pw = self.p[a:a + self.chunk]
             M = len(pw)
-            if numba:
+            if kept is not None:
+                gv, gg, gh = kept[c]
+            elif numba:
                 gv, gg, gh = self._compiled_jets(zvals, theta, pts)
             else:
                 gv, gg, gh = self._integrand(zvals, theta, pts)
@@ -375,12 +405,16 @@ class IntegralExpectationKernel:
             grad += G.T @ fI
             if nth:
                 grad[N * Kz:] += fg[1:] @ pw
-            H += (G.T * (pw * fh[0, 0])) @ G
+            GP = G if P is None else G @ P
+            H += (GP.T * (pw * fh[0, 0])) @ GP
             if nth:
                 # F_I,theta cross terms
-                ct = G.T @ (pw[:, None] * fh[0, 1:].T)  # (n, nth)
-                H[:, N * Kz:] += ct
-                H[N * Kz:, :] += ct.T
+                ct = GP.T @ (pw[:, None] * fh[0, 1:].T)  # (m, nth)
+                if P is None:
+                    H[:, N * Kz:] += ct
+                    H[N * Kz:, :] += ct.T
+                else:
+                    ctP += ct
                 tt += np.einsum("j,abj->ab", pw, fh[1:, 1:])
             if numba:
                 # sum_j p_j F'_j q_i d2g_ij for each structurally nonzero pair (k, l)
@@ -405,6 +439,16 @@ class IntegralExpectationKernel:
                 if nth:
                     cross += np.einsum("j,i,kmij->ikm", wq, self.q, gh[:Kz, Kz:])
                     tt += np.einsum("j,i,abij->ab", wq, self.q, gh[Kz:, Kz:])
+        if P is not None:
+            # P^T (block diagonal + theta rows) P, block by block
+            Pz, Pt = P[: N * Kz], P[N * Kz:]
+            BP = np.einsum("ikl,ilv->ikv", block, Pz.reshape(N, Kz, m)).reshape(N * Kz, m)
+            H += Pz.T @ BP
+            if nth:
+                Y = ctP + Pz.T @ cross.reshape(N * Kz, nth)  # (m, nth)
+                YP = Y @ Pt
+                H += YP + YP.T + Pt.T @ tt @ Pt
+            return R, grad, H
         for i in range(N):
             s = slice(i * Kz, (i + 1) * Kz)
             H[s, s] += block[i]
@@ -592,7 +636,6 @@ class IntegratedStatesKernel:
         N, Kz, Kk, nth_in = inner.N, inner.Kz, self.Kk, inner.nth
         Zk, z0, th = self._split(v)
         vals, grads, hess = self._rhs_jets(Zk, th)
-        R, gu, Hu = inner.evaluate(self._inner_u(Zk, z0, th, vals))
         # J = dPhi/dv (n_u, n_v)
         J = np.zeros((inner.n, self.n))
         rows = np.arange(N) * Kz
@@ -607,8 +650,9 @@ class IntegratedStatesKernel:
                 J[rows + k, self._bth + j] = self.Cg @ grads[e, Kk + j]
         for j in range(nth_in):
             J[N * Kz + j, self._bth + j] = 1.0
+        # J^T H_u J assembled in the reduced space (H_u itself is never formed)
+        R, gu, H = inner.evaluate(self._inner_u(Zk, z0, th, vals), project=J)
         grad = J.T @ gu
-        H = J.T @ (Hu @ J)
         # the right-hand sides' own curvature, weighted by lambda_ec
         gz = gu[: N * Kz].reshape(N, Kz)
         S = np.zeros_like(hess[0]) if self.ne else None

@@ -5,7 +5,7 @@ import pyomo.environ as pyo
 import pytest
 
 import infmcm as im
-from infmcm.errors import ModelError
+from infmcm.errors import ModelError, TranscriptionError
 from infmcm.transcribe import kernels, quadrature
 from infmcm.transcribe.options import Collocation, FiniteDifference
 from infmcm.transcribe.pyomo_model import transcribe
@@ -138,6 +138,58 @@ def test_integrated_kernel_derivatives_agree_with_finite_differences(min_time, s
     assert kern.value(v) == R
     d = rng.standard_normal(v.size)
     check_derivatives(kern, v, d, 1e-6, hess_atol=1e-7, sym_atol=1e-13 * np.abs(H).max())
+
+
+@pytest.mark.parametrize("min_time", [False, True])
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_projected_hessian_is_the_full_one_projected(min_time, backend):
+    """evaluate(u, project=P) gives P^T H P, assembled without H, and the same R and
+    gradient; unprojected results stay cached, projected ones do not replace them."""
+    t = transcribe(vehicle_model(min_time=min_time), **{**GRID, "kernel_states": "inputs"})
+    ((measure, out, _),) = t.kernels.values()
+    inner = kernels.IntegralExpectationKernel(*_kernel_args(t, measure), backend=backend)
+    assert inner.backend == backend and inner.nth == (1 if min_time else 0)
+    rng = np.random.default_rng(3)
+    u = np.array([v.value for v in out.parent_block().inputs.values()]) + 0.1 * rng.standard_normal(inner.n)
+    R, g, H = inner.evaluate(u)
+    P = rng.standard_normal((inner.n, 7))
+    Rp, gp, Hp = inner.evaluate(u, project=P)
+    assert Rp == R and np.array_equal(gp, g)
+    assert np.allclose(Hp, P.T @ H @ P, rtol=0, atol=1e-12 * np.abs(P.T @ H @ P).max())
+    assert inner.evaluate(u)[2] is H  # the cache holds the unprojected result
+    with pytest.raises(TranscriptionError, match="projection has 3 rows"):
+        inner.evaluate(u, project=np.ones((3, 2)))
+
+
+@pytest.mark.parametrize("kernel_states", ["integrated", "inputs"])
+def test_value_keeps_the_jets_for_the_derivatives_at_the_same_point(kernel_states, monkeypatch):
+    """value(u) computes the jets once; evaluate(u) right after reuses them (the same
+    results as evaluate alone), and at another point computes its own."""
+    _, _, kern, v0 = _kernel(vehicle_model(), kernel_states=kernel_states)
+    inner = getattr(kern, "inner", kern)
+    assert inner.backend == "numba"
+    calls = []
+    real = inner._compiled_jets
+    monkeypatch.setattr(inner, "_compiled_jets", lambda *a: calls.append(1) or real(*a))
+    v = v0 + 0.05
+    R = kern.value(v)
+    assert len(calls) == 1
+    R1, g1, H1 = kern.evaluate(v)
+    assert len(calls) == 1 and R1 == R  # the kept jets
+    fresh = _kernel(vehicle_model(), kernel_states=kernel_states)[2]
+    R2, g2, H2 = fresh.evaluate(v)
+    assert R2 == R1 and np.array_equal(g2, g1) and np.array_equal(H2, H1)
+    kern.value(v + 0.01)
+    kern.evaluate(v + 0.02)  # not the point of the last value: its own jets
+    assert len(calls) == 3
+    assert inner._jets is None  # dropped once used or passed over
+
+
+def _kernel_args(t, measure):
+    integ, z, thetas = kernels.match(measure)
+    tau, w = integ.parameter, measure.parameter
+    return (measure, integ, z, thetas, np.asarray(t.points[tau], dtype=float), t.integral_weights(integ),
+            t.samples[w].points, t.samples[w].weights)
 
 
 @pytest.mark.parametrize("min_time", [False, True])
