@@ -762,7 +762,9 @@ class SearchMission:
         time grows by the exponential model risk = exp(-c T), from the warm start's
         track (stretched to the new time) or the spiral laid for it. ``plans`` are
         (T, track) of earlier passes: the shortest whose in-sample risk here reaches the
-        target is cut there and starts the search. Returns (chosen, met, plans found)."""
+        target is cut there and starts the search; should its re-optimisation miss R, the
+        plan is cut half as far, once, before the time grows. Returns (chosen, met, plans
+        found)."""
         target = self.risk * (1.0 - risk_band / 2)
         pts = samples.samples(self.area.distribution())
         if isinstance(warm_start, MissionResult):
@@ -772,9 +774,10 @@ class SearchMission:
         base_guess = guess
         cuts = [(self.cut_time(tr, target, pts), T, tr) for T, tr in plans]
         cuts = [c for c in cuts if c[0] < c[1]]  # the target is reached before the end
+        origin = None  # (T, track) of the earlier plan the search starts from
         if cuts:
-            cut, _, tr = min(cuts, key=lambda c: c[0])
-            tf, guess, start = cut, tr.truncated(cut), None
+            cut, T_o, tr = min(cuts, key=lambda c: c[0])
+            tf, guess, start, origin = cut, tr.truncated(cut), None, (T_o, tr)
             if log:
                 log(f"  shorten: starting from an earlier plan cut at T = {cut:.2f} s")
         found = []
@@ -785,6 +788,18 @@ class SearchMission:
                                                    f"shorten step {step + 1}")
             start = None
             ok = res.success and np.isfinite(R) and R <= self.risk
+            if not ok and chosen is None and origin is not None:
+                # the re-optimised cut of an earlier plan missed R: cut that plan half as
+                # far (as a missed cut within a search is retried), once, before growing
+                # the time from the plan laid for it
+                T_o, tr = origin
+                origin = None
+                tf = T_o - 0.5 * (T_o - tf)
+                guess = tr.truncated(tf)
+                if log:
+                    log(f"  shorten: the re-optimised cut missed the risk ({R:.4f}); the earlier "
+                        f"plan cut half as far, at T = {tf:.2f} s")
+                continue
             if not ok and chosen is None:
                 if res.success and np.isfinite(R):
                     grow = math.log(target) / math.log(min(max(R, 1e-12), 0.999))

@@ -321,3 +321,38 @@ def test_a_pass_whose_plan_misses_on_fresh_samples_stops_early(monkeypatch, earl
         assert not stops and len(steps) > 1
     with pytest.raises(ModelError, match="early_stop = 2"):
         mission.solve(early_stop=2)
+
+
+def test_a_missed_cut_of_an_earlier_plan_is_cut_half_as_far(monkeypatch):
+    """A pass that starts from an earlier plan cut where its risk reaches the target,
+    and whose re-optimisation of that cut misses R (made so), cuts the same plan half as
+    far next, instead of growing the time from the spiral."""
+    base = small_mission()
+    tr = circle_track(base, T=900.0, rate=0.004)
+    rule = Sobol(64, seed=0)
+    pts = rule.samples(base.area.distribution())
+    R_t = base.cumulative_risk(tr, pts)
+    at = int(np.searchsorted(tr.times_s, 600.0))
+    mission = base._copy(risk=R_t[at] / (1.0 - 0.03 / 2))  # the target reached at 600 s
+    cut = mission.cut_time(tr, mission.risk * (1.0 - 0.03 / 2), pts)
+    assert cut == pytest.approx(600.0, abs=5.0) and mission.tf_bounds[0] < cut
+    calls = []
+    real = SearchMission._fixed_time_solve
+
+    def missing_first(self, tf, guess, warm, kw, history, log, label):
+        model, res, R = real(self, tf, guess, warm, kw, history, log, label)
+        calls.append((tf, guess))
+        return model, res, (0.9 if len(calls) == 1 else R)
+
+    monkeypatch.setattr(SearchMission, "_fixed_time_solve", missing_first)
+    lines = []
+    mission._solve_pass(n_time=12, samples=rule, progress=False, max_steps=2, validate=False,
+                        measure_form="kernel", options={"max_iter": 400}, plans=[(900.0, tr)],
+                        log=lines.append)
+    assert len(calls) == 2 and calls[0][0] == pytest.approx(cut)
+    half = 900.0 - 0.5 * (900.0 - cut)
+    assert calls[1][0] == pytest.approx(half)
+    again = tr.truncated(half)
+    assert calls[1][1].mission_time_s == pytest.approx(half)
+    np.testing.assert_allclose(calls[1][1].states[0]["x"], again.states[0]["x"])
+    assert any(f"the earlier plan cut half as far, at T = {half:.2f} s" in ln for ln in lines)
