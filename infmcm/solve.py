@@ -9,7 +9,6 @@ raises :class:`~infmcm.errors.SolveError` carrying the results.
 from __future__ import annotations
 
 import contextlib
-import gc
 import io
 import os
 import sys
@@ -200,11 +199,11 @@ def solve(
     blas_threads : int | None
         Threads of the BLAS libraries (numpy's, scipy's, IPOPT's) during the transcription
         and the solve, set through ``threadpoolctl`` and restored afterwards; None leaves
-        them as they are. Default 1: the matrices of an iteration are small, and a second BLAS thread
-        competed with the kernel's numba threads (paper case 1, one vehicle, 2 cores:
-        75.3 ms an iteration with two BLAS threads, 58.4 ms with one, README
-        *Transcription*); it also makes the solve path independent of the machine's
-        BLAS threads.
+        them as they are. Default 1: the matrices of an iteration are small, and a second
+        BLAS thread competed with the kernel's numba threads (paper case 1, one vehicle,
+        2 cores: 75.3 ms an iteration with two BLAS threads, 58.4 ms with one, README
+        *Transcription*); it also makes the solve path independent of the machine's BLAS
+        threads.
     """
     opts = dict(options or {})
     # IPOPT relaxes bounds by bound_relax_factor while it iterates; project the final point
