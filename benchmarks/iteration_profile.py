@@ -18,7 +18,9 @@ CPU seconds of the whole process: where the kernel runs on numba's threads they 
 each thread, so the wall-clock seconds per iteration are printed too. Then it times the
 kernel's own ``evaluate`` (value, gradient, structured Hessian) at the start point.
 ``--kernel-states``: the solve's ``kernel_states`` (default 'integrated').
-Set ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` for one BLAS thread. Not part of the
+The solve runs with ``blas_threads=1`` (the default: one BLAS thread whatever the
+environment); ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` set it for the kernel's
+timing after the solve too (and for the solves before 2026-12-17). Not part of the
 test run (about 10 s).
 """
 
