@@ -146,8 +146,9 @@ def test_projected_hessian_is_the_full_one_projected(min_time, backend):
     """evaluate(u, project=P) gives P^T H P, assembled without H, and the same R and
     gradient; unprojected results stay cached, projected ones do not replace them."""
     t = transcribe(vehicle_model(min_time=min_time), **{**GRID, "kernel_states": "inputs"})
-    ((measure, out, _),) = t.kernels.values()
-    inner = kernels.IntegralExpectationKernel(*_kernel_args(t, measure), backend=backend)
+    ((_, out, k),) = t.kernels.values()
+    args = (k.measure, k.integ, k.z, k.thetas, k.times, k.q, k.points, k.p)  # as test_kernels.py
+    inner = kernels.IntegralExpectationKernel(*args, backend=backend)
     assert inner.backend == backend and inner.nth == (1 if min_time else 0)
     rng = np.random.default_rng(3)
     u = np.array([v.value for v in out.parent_block().inputs.values()]) + 0.1 * rng.standard_normal(inner.n)
@@ -183,13 +184,6 @@ def test_value_keeps_the_jets_for_the_derivatives_at_the_same_point(kernel_state
     kern.evaluate(v + 0.02)  # not the point of the last value: its own jets
     assert len(calls) == 3
     assert inner._jets is None  # dropped once used or passed over
-
-
-def _kernel_args(t, measure):
-    integ, z, thetas = kernels.match(measure)
-    tau, w = integ.parameter, measure.parameter
-    return (measure, integ, z, thetas, np.asarray(t.points[tau], dtype=float), t.integral_weights(integ),
-            t.samples[w].points, t.samples[w].weights)
 
 
 @pytest.mark.parametrize("min_time", [False, True])
