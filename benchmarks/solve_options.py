@@ -1,7 +1,8 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,inputs,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends,ends30] [--case 1]
+        [--sets default,inputs,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends,ends30,
+        collocated] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
@@ -38,6 +39,10 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``ends30``: ``ends`` on elements of at most 30 s (``element_s`` 30): a third more
   element ends than 40 s elements give, fewer kernel time points than the scheme's
   nodes on 40 s elements (96 against 144 at 2841.90 s);
+- ``collocated``: ``plan_start`` 'collocated' (the solves that start from a plan start
+  from :meth:`SearchMission.collocated_track`: one rudder per element of the new grid
+  that ends it on the plan's heading, the states the grid's own discretised dynamics
+  under it, a start that violates no equation);
 - ``e60``, ``e30``: ``element_s`` 60 or 30 (the default grid's longest element, seconds;
   the default is ``mission.ELEMENT_S`` = 40; 60 was the default before): on one vehicle
   the mission time sets the elements (max(40, ceil(T / element_s))), on two the floor of
@@ -86,6 +91,7 @@ SETS = {
     "e30": {"element_s": 30.0},
     "ends": {"mission": {"exposure_nodes": "ends"}},
     "ends30": {"mission": {"exposure_nodes": "ends"}, "element_s": 30.0},
+    "collocated": {"plan_start": "collocated"},
 }
 
 

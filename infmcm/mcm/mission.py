@@ -29,6 +29,7 @@ from ..dsl.measures import INTEGRAL_NODES
 from ..errors import ModelError
 from ..sampling import MonteCarlo, SampleRule, Sobol
 from ..transcribe.options import Collocation
+from ..transcribe.quadrature import lagrange_derivative_matrix
 from .seafloor import SeaFloor
 from .sensor import ForwardLookingSonar
 from .patterns import racetrack
@@ -156,6 +157,9 @@ GUESSES = ("spiral", "racetrack")
 RIPPLES = ("inline", "lifted")
 #: How :meth:`SearchMission.solve` makes a plan meet the risk on fresh samples.
 MEET = ("tighten", "relax", None)
+#: How a solve that starts from a plan (a cut, a stretched warm start) is started, see
+#: :meth:`SearchMission.solve`.
+PLAN_STARTS = ("interpolated", "collocated")
 
 
 #: IPOPT options of every fixed-time solve of :meth:`SearchMission.solve`, under its
@@ -432,7 +436,7 @@ class SearchMission:
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
               meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
-              early_stop=None, kernel_states="integrated", blas_threads=1):
+              early_stop=None, kernel_states="integrated", blas_threads=1, plan_start="interpolated"):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -497,6 +501,14 @@ class SearchMission:
         ``blas_threads``: the BLAS threads while IPOPT runs (:func:`infmcm.solve.solve`,
         default 1; None leaves them).
 
+        ``plan_start``: how a solve that starts from a plan (a cut, or a stretched warm
+        start) gets its start values on its own time grid. 'interpolated' (default): the
+        plan's states and rudder interpolated at the grid's points, which violates the
+        grid's collocation equations where the grids differ; 'collocated': the rudder
+        averaged over each of the grid's elements and the states solved from the grid's
+        discretised dynamics under it (:meth:`collocated_track`; Radau grids, others
+        keep 'interpolated'), so that the start is feasible but for the bounds.
+
         ``early_stop`` (with 'shorten', validation and meeting rounds left): in each pass
         that another round may follow, the first accepted plan whose in-sample risk is
         at least ``early_stop`` x the pass's asked risk is validated at once (as the
@@ -524,6 +536,8 @@ class SearchMission:
                              "e.g. {'mu_strategy': 'monotone', 'mu_init': 1e-4}")
         if not (isinstance(element_s, (int, float)) and element_s > 0):
             raise ModelError(f"element_s = {element_s!r}: give the longest element in seconds, e.g. 40")
+        if plan_start not in PLAN_STARTS:
+            raise ModelError(f"plan_start {plan_start!r}: choose one of {', '.join(map(repr, PLAN_STARTS))}")
         if early_stop is not None and not (isinstance(early_stop, (int, float)) and 0 < early_stop <= 1):
             raise ModelError(f"early_stop = {early_stop!r}: give a fraction of the asked risk in (0, 1], "
                              "e.g. 0.85, or None")
@@ -532,7 +546,8 @@ class SearchMission:
                   validation_factor=validation_factor, time_limit=time_limit, check=check,
                   strategy=strategy, risk_band=risk_band, time_tol=time_tol, max_steps=max_steps,
                   log=log, measure_form=measure_form, start_time_s=start_time_s,
-                  warm_options=warm_options, kernel_states=kernel_states, blas_threads=blas_threads)
+                  warm_options=warm_options, kernel_states=kernel_states, blas_threads=blas_threads,
+                  plan_start=plan_start)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -674,7 +689,7 @@ class SearchMission:
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
                     warm_options=None, early_check=None, early=None, kernel_states="integrated",
-                    blas_threads=1):
+                    blas_threads=1, plan_start="interpolated"):
         """One pass of :meth:`solve` (no meeting rounds). ``early_check``: see
         :meth:`_shorten`; ``early`` the dict it fills ('results', 'validation'), so that
         the pass's validation is not computed twice."""
@@ -696,12 +711,12 @@ class SearchMission:
         kw = dict(time=time, samples=samples, options=opts, progress=progress,
                   time_limit=time_limit, check=check, measure_form=measure_form,
                   kernel_states=kernel_states, grid_for=grid_for,
-                  warm_options=warm_options, blas_threads=blas_threads)
+                  warm_options=warm_options, blas_threads=blas_threads, plan_start=plan_start)
         history = []
         if strategy == "direct":
             model = self.build("min_time", mission_time_s=first_tf)
             res = model.solve(warm_start=ws, **{k: v for k, v in kw.items()
-                                                if k not in ("grid_for", "warm_options")})
+                                                if k not in ("grid_for", "warm_options", "plan_start")})
             chosen = (model, res)
             history.append((float(res.value(model.tf)), self._risk_of(res, model), res))
             met = res.success
@@ -844,14 +859,19 @@ class SearchMission:
     def _fixed_time_solve(self, tf, guess, warm, kw, history, log, label):
         """One step of a time strategy: minimise the risk at mission time ``tf`` from
         ``guess`` (a Track, or the spiral) or the ``warm`` results; record and log it."""
-        model = self.build("min_risk", mission_time_s=tf, guess=guess)
         kw = dict(kw)
         grid_for = kw.pop("grid_for", None)
         warm_options = kw.pop("warm_options", None)
+        plan_start = kw.pop("plan_start", "interpolated")
         if guess is not None and warm_options:
             kw["options"] = {**kw["options"], **warm_options}
         if grid_for is not None:
             kw["time"] = grid_for(tf)
+        grid = kw["time"]
+        if (guess is not None and plan_start == "collocated" and isinstance(grid, Collocation)
+                and grid.scheme == "radau"):
+            guess = self.collocated_track(guess, tf, grid)
+        model = self.build("min_risk", mission_time_s=tf, guess=guess)
         res = model.solve(warm_start=warm, **kw)
         R = self._risk_of(res, model)
         history.append((tf, R, res))
@@ -936,6 +956,80 @@ class SearchMission:
         # piecewise-constant rudder: on (t_k-1, t_k] it takes the value at t_k
         hold = "right" if (isinstance(time, Collocation) or time.scheme == "backward") else "linear"
         return Track(tau * tf, states, tf, rudder_hold=hold)
+
+    def collocated_track(self, track: Track, mission_time_s: float, grid: Collocation,
+                         rudder="heading") -> Track:
+        """A start for a solve at ``mission_time_s`` on ``grid`` (Radau collocation) that
+        satisfies that grid's discretised dynamics exactly: one rudder per element, and
+        the states the collocation equations' own solution under it, element after
+        element from the vehicle's start (linear in the turn rate and heading given the
+        rudder; x, y then explicit). The element's rudder: ``rudder`` 'heading' (default),
+        the one that ends the element on ``track``'s heading at that time (within the
+        rudder bounds), so that the start follows the plan's headings and with them its
+        positions; 'mean', the mean of the track's held rudder (``Track.rudder``) over the
+        element's time span, read through the rudder only (the headings then drift from
+        the plan's as the grids' quadratures differ). Returns a Track at the grid's points."""
+        if not (isinstance(grid, Collocation) and grid.scheme == "radau"):
+            raise ModelError(f"collocated_track needs a Radau Collocation grid, got {grid!r}")
+        if rudder not in ("heading", "mean"):
+            raise ModelError(f"collocated_track rudder = {rudder!r}: choose 'heading' or 'mean'")
+        from numpy.polynomial import legendre as L
+
+        T = float(mission_time_s)
+        nfe, ncp = grid.nfe, grid.ncp
+        # Radau IIA nodes on (0, 1]: the roots of P_ncp(2s - 1) - P_ncp-1(2s - 1)
+        c = np.zeros(ncp + 1)
+        c[ncp], c[ncp - 1] = 1.0, -1.0
+        s = np.sort(np.real(L.legroots(c)) + 1.0) / 2.0
+        s[-1] = 1.0
+        A1 = np.linalg.inv(lagrange_derivative_matrix(np.concatenate(([0.0], s)))[1:, 1:])
+        # Pyomo.DAE's element ends and points as it stores them (rounded to 6 decimals);
+        # its collocation equations place the points at the exact roots on each element
+        tau_ends = np.round(np.arange(nfe + 1) / nfe, 6)
+        tau_pts = np.round(tau_ends[:-1, None] + np.diff(tau_ends)[:, None] * s[None, :], 6)
+        times = T * np.concatenate(([0.0], tau_pts.ravel()))
+        times[-1] = T
+        frac = (np.arange(32) + 0.5) / 32  # the element mean of the rudder, midpoint rule
+        states = []
+        for k, v in enumerate(self.vehicles):
+            hold = track.rudder(k)
+            V = v.speed(self.length_unit_m)
+            span = track.mission_time_s
+            if rudder == "mean":
+                u_el = np.array([np.mean([hold(min(t, span)) for t in T * (a + (b - a) * frac)])
+                                 for a, b in zip(tau_ends[:-1], tau_ends[1:])])
+            else:
+                heading = np.interp(np.minimum(T * tau_ends[1:], span), track.times_s,
+                                    np.asarray(track.states[k]["psi"], dtype=float))
+            umax = v.rudder_max
+            if v.turn_rate_max is not None:
+                umax = min(umax, v.turn_rate_max / v.K)
+            n = len(times)
+            x, y, psi, r, u = (np.empty(n) for _ in range(5))
+            x[0], y[0], psi[0], r[0], u[0] = v.x0, v.y0, v.heading0, v.turn_rate0, np.nan
+            one = np.ones(ncp)
+            for e in range(nfe):
+                i0, sel = e * ncp, slice(1 + e * ncp, 1 + (e + 1) * ncp)
+                A = T * (tau_ends[e + 1] - tau_ends[e]) * A1  # z_1: = z_0 + A z' on the element
+                if self.steering == "quasi_steady":
+                    # psi_c = psi_0 + (A 1) K u
+                    free, per_u = np.zeros(ncp), (A @ one) * v.K
+                else:
+                    # r' = (K u - r) / T_n: (I + A / T_n) r = r_0 + A 1 K u / T_n, psi = psi_0 + A r
+                    M = np.eye(ncp) + A / v.T
+                    r_free, r_per_u = np.linalg.solve(M, np.column_stack((r[i0] * one, (A @ one) * v.K / v.T))).T
+                    free, per_u = A @ r_free, A @ r_per_u
+                if rudder == "mean":
+                    ue = u_el[e]
+                else:  # the element ends on the plan's heading
+                    ue = float(np.clip((heading[e] - psi[i0] - free[-1]) / per_u[-1], -umax, umax))
+                psi_c = psi[i0] + free + per_u * ue
+                r_c = v.K * ue * one if self.steering == "quasi_steady" else r_free + r_per_u * ue
+                r[sel], psi[sel], u[sel] = r_c, psi_c, ue
+                x[sel] = x[i0] + A @ (V * np.cos(psi_c))
+                y[sel] = y[i0] + A @ (V * np.sin(psi_c))
+            states.append({"x": x, "y": y, "psi": psi, "r": r, "u": u})
+        return Track(times, states, T, rudder_hold="right")
 
     # ------------------------------------------------------------------ evaluate
     def simulate(self, track: Track, n_time: int) -> Track:

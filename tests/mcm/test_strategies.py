@@ -356,3 +356,93 @@ def test_a_missed_cut_of_an_earlier_plan_is_cut_half_as_far(monkeypatch):
     assert calls[1][1].mission_time_s == pytest.approx(half)
     np.testing.assert_allclose(calls[1][1].states[0]["x"], again.states[0]["x"])
     assert any(f"the earlier plan cut half as far, at T = {half:.2f} s" in ln for ln in lines)
+
+
+def _worst_residuals(mission, track, T, grid):
+    """The largest violation of each constraint family of the transcribed model started
+    from ``track``, the ODEs at tau = 0 (whose derivative no equation ties) left out."""
+    from pyomo.environ import Constraint, value
+
+    from infmcm.transcribe.pyomo_model import transcribe
+
+    model = mission.build("min_risk", mission_time_s=T, guess=track)
+    tr = transcribe(model, time=grid, samples=Sobol(8, seed=0), measure_form="kernel")
+    worst = {}
+    for c in tr.pyomo.component_data_objects(Constraint, active=True):
+        if c.index() == 0.0 and c.parent_component().name[0] == "d":
+            continue
+        body = value(c.body)
+        lo = value(c.lower) if c.lower is not None else -math.inf
+        up = value(c.upper) if c.upper is not None else math.inf
+        name = c.parent_component().name
+        worst[name] = max(worst.get(name, 0.0), lo - body, body - up, 0.0)
+    return worst
+
+
+@pytest.mark.parametrize("steering", ["nomoto", "quasi_steady"])
+def test_collocated_track_satisfies_the_discretised_dynamics(steering):
+    """A plan cut to a shorter time and laid on a new grid: read by interpolation it
+    violates the new grid's collocation equations; collocated_track's start satisfies
+    them (and the ODEs, the rudder held per element), its rudder the element mean of the
+    plan's."""
+    from infmcm.mcm.mission import Collocation
+
+    mission = small_mission(steering=steering)
+    v = mission.vehicles[0]
+    t = np.linspace(0.0, 900.0, 61)
+    # a rudder that changes every 15 s: a plan on another grid
+    # (turn rates within the 3 deg/s bound: start values outside bounds are moved onto them)
+    u = 0.008 * np.sin(t / 40.0) + 0.002 * np.cos(t / 90.0)
+    y = v.simulate(t, lambda s: float(np.interp(s, t, u)), mission.length_unit_m)
+    plan = Track(t, [{"x": y[0], "y": y[1], "psi": y[2], "r": y[3], "u": u}], 900.0)
+    T, grid = 713.0, Collocation(nfe=9, ncp=2)
+    cut = plan.truncated(T)
+    odes = ("dx1", "dy1", "dpsi1") + (("dr1",) if steering == "nomoto" else ())
+    before = _worst_residuals(mission, cut, T, grid)
+    assert max(before[k] for k in odes) > 1e-3
+    ends = T * np.round(np.arange(1, 10) / 9, 6)  # the element ends as Pyomo.DAE stores them
+    for rudder in ("heading", "mean"):
+        start = mission.collocated_track(cut, T, grid, rudder=rudder)
+        after = _worst_residuals(mission, start, T, grid)
+        assert max(after.values()) < 1e-9, (rudder, after)
+        assert start.mission_time_s == T and start.times_s[-1] == T and len(start.times_s) == 19
+        st = start.states[0]
+        assert st["x"][0] == v.x0 and st["psi"][0] == v.heading0 and np.isnan(st["u"][0])
+        assert st["u"][9] == st["u"][10]  # held on the element
+        if rudder == "mean":
+            # the rudder of element 4 is the plan's mean over (4 T / 9, 5 T / 9]
+            s = np.linspace(4 * T / 9, 5 * T / 9, 2001)
+            mean = np.trapezoid(np.interp(s, t, u), s) / (s[-1] - s[0])
+            assert st["u"][9] == pytest.approx(mean, rel=1e-3, abs=1e-9)
+        else:
+            # every element ends on the plan's heading (no rudder at its bound here)
+            assert np.all(np.abs(st["u"][1:]) < v.turn_rate_max / v.K)
+            np.testing.assert_allclose(st["psi"][2::2], np.interp(ends, t, y[2]), atol=1e-12)
+    with pytest.raises(ModelError, match="Radau"):
+        mission.collocated_track(cut, T, Collocation(nfe=9, ncp=2, scheme="legendre"))
+    with pytest.raises(ModelError, match="rudder"):
+        mission.collocated_track(cut, T, grid, rudder="last")
+
+
+def test_plan_start_reaches_the_solves_that_start_from_a_plan(monkeypatch):
+    """plan_start='collocated' lays every cut on its grid with collocated_track (the
+    first solve, from the spiral, is left alone); 'interpolated' never; others refused."""
+    mission = small_mission()
+    calls = []
+    orig = SearchMission.collocated_track
+
+    def spy(self, track, T, grid, **kw):
+        calls.append((T, grid.nfe))
+        return orig(self, track, T, grid, **kw)
+
+    monkeypatch.setattr(SearchMission, "collocated_track", spy)
+    kw = dict(n_time=12, n_samples=64, progress=False, max_steps=3, validate=False,
+              measure_form="kernel", meet=None)
+    r = mission.solve(plan_start="collocated", **kw)
+    assert len(r.history) >= 2 and [c[0] for c in calls] == [h[0] for h in r.history[1:]]
+    assert all(nfe == 12 for _, nfe in calls)
+    calls.clear()
+    mission.solve(**kw)
+    assert calls == []
+    with pytest.raises(ModelError, match="plan_start"):
+        mission.solve(plan_start="simulated")
