@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
         [--sets default,inputs,monotone,capped,tol1pct,early,push,theta1,theta01,e60,e30,ends,ends30,
-        collocated] [--case 1]
+        collocated,start100,start090] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
@@ -43,6 +43,9 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   from :meth:`SearchMission.collocated_track`: one rudder per element of the new grid
   that ends it on the plan's heading, the states the grid's own discretised dynamics
   under it, a start that violates no equation);
+- ``start100``, ``start090`` (case 1): ``start_time_s`` = 1.0 or 0.9 x the sweep-width
+  time (1 - R) A / (W V n) (area A, flat-floor sweep width W, speed V, n vehicles)
+  instead of the default first solve's 1.1 x (``SearchMission.initial_mission_time``);
 - ``e60``, ``e30``: ``element_s`` 60 or 30 (the default grid's longest element, seconds;
   the default is ``mission.ELEMENT_S`` = 40; 60 was the default before): on one vehicle
   the mission time sets the elements (max(40, ceil(T / element_s))), on two the floor of
@@ -92,6 +95,8 @@ SETS = {
     "ends": {"mission": {"exposure_nodes": "ends"}},
     "ends30": {"mission": {"exposure_nodes": "ends"}, "element_s": 30.0},
     "collocated": {"plan_start": "collocated"},
+    "start100": {"start_sweep": 1.0},
+    "start090": {"start_sweep": 0.9},
 }
 
 
@@ -107,6 +112,13 @@ def one(name, seed, n_time, n_samples, vehicles, case_name="1", element_s=None):
         raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
     opts = dict(SETS[name])
     changes = opts.pop("mission", None)  # SearchMission attributes, on every stage
+    sweep = opts.pop("start_sweep", None)  # the first solve's time / the sweep-width time
+    if sweep is not None:
+        if case_name != "1":
+            raise SystemExit("the start* sets are for case 1 (case 3 starts its continuation long)")
+        from infmcm.mcm.mission import START_MARGIN
+
+        opts["start_time_s"] = sweep * case.mission.initial_mission_time() / START_MARGIN
     if changes:
         case.stages = [st._copy(**changes) for st in case.stages]
     case.solve_options.update(opts)

@@ -166,6 +166,10 @@ PLAN_STARTS = ("interpolated", "collocated")
 #: ``options`` (which override them).
 IPOPT_OPTIONS = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
 
+#: The first solve's mission time (:meth:`SearchMission.initial_mission_time`) over the
+#: sweep-width time (1 - R) A / (W V n).
+START_MARGIN = 1.1
+
 #: The default time grid's fewest elements, whatever the mission time.
 MIN_ELEMENTS = 40
 
@@ -387,7 +391,7 @@ class SearchMission:
     def initial_mission_time(self) -> float:
         V = self.vehicles[0].speed(self.length_unit_m)
         t = (1.0 - self.risk) * self.area.size / (self.sweep_width() * V * len(self.vehicles))
-        return float(np.clip(1.1 * t, *self.tf_bounds))
+        return float(np.clip(START_MARGIN * t, *self.tf_bounds))
 
     def initial_track(self, n=400, mission_time_s=None, pattern=None) -> Track:
         """The starting track for ``mission_time_s``: ``pattern`` 'spiral' (an n-arm
@@ -450,7 +454,11 @@ class SearchMission:
         plan fitted to its sample set, and the validation's own error). When the sample
         part is the larger, the next pass also doubles the samples (up to
         ``meet_max_samples``, default 4 x the first pass's), since more samples is what
-        shrinks that part; otherwise it refines the time grid 1.5 x (``element_s`` / 1.5,
+        shrinks that part, and asks R - (time-grid part + sample part / 2) instead: the
+        plan's fit to its samples shrinks as 1 / n (on the paper's cases the whole gap
+        went from 0.028-0.047 on 512 samples to 0.011-0.021 on 1024, README); should the
+        next pass miss R all the same, the round after measures its gap again. Otherwise
+        it refines the time grid 1.5 x (``element_s`` / 1.5,
         or ``n_time`` x 1.5; at most 4 x the first pass's elements; not a given ``time``).
         A gap that leaves no target above R / 4 gets the target R / 4 with that
         refinement (the next round measures the gap again); when neither the samples nor
@@ -579,11 +587,17 @@ class SearchMission:
                     fine = self.evaluate(last.track, rule=rule, replicates=1,
                                          n_time=validation_factor[1] * len(last.track.times_s)).risk
                     grid_part, sample_part = fine - last.risk_in_sample, last.validation.ci95[1] - fine
-                    more = ""
+                    more, scaled = "", ""
                     if sample_part > grid_part:
                         if 2 * rule.n <= max_n:
+                            n_was = rule.n
                             rule = rule.with_n(2 * rule.n)
                             more = f"; {rule.n} samples"
+                            # the optimiser's fit to its samples shrinks as 1 / n: the
+                            # next pass's gap is expected at grid + samples x n / 2n
+                            expected = grid_part + max(sample_part, 0.0) * n_was / rule.n
+                            asked = self.risk - expected
+                            scaled = f", expected {expected:.4f} on {rule.n} samples"
                     elif time is None and kw["n_time"] is not None:
                         if 1.5 * kw["n_time"] <= 4 * n_time:
                             kw["n_time"] = int(math.ceil(1.5 * kw["n_time"]))
@@ -605,7 +619,7 @@ class SearchMission:
                     kw["samples"] = rule
                     sub = self._copy(risk=asked)
                     what = (f"in-sample target {asked:.4f}{floor} (gap {gap:.4f}: time grid "
-                            f"{grid_part:.4f}, samples {sample_part:.4f}){more}")
+                            f"{grid_part:.4f}, samples {sample_part:.4f}{scaled}){more}")
                 else:
                     sub = self._copy(area=self.area.enlarged(1.0 + k * relax_step))
                     what = f"optimisation area enlarged by {100 * k * relax_step:.0f} %"

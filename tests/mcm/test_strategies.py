@@ -132,8 +132,9 @@ def test_meeting_rounds_follow_the_validated_gap(meet):
     the measured gap, 'relax' plans on a 5 % larger area; every round is validated on the
     real area with its own samples, and the kept plan is the shortest meeting R there."""
     mission = small_mission()
+    lines = []
     r = mission.solve(n_time=12, n_samples=64, progress=False, max_steps=3, measure_form="kernel",
-                      options={"max_iter": 800}, meet=meet, meet_rounds=1)
+                      options={"max_iter": 800}, meet=meet, meet_rounds=1, log=lines.append)
     rounds = r.rounds
     assert 1 <= len(rounds) <= 2 and r.iterations_total == sum(x[4] for x in rounds)
     asked0, T0, ins0, up0, _, n0, nt0 = rounds[0]
@@ -143,9 +144,16 @@ def test_meeting_rounds_follow_the_validated_gap(meet):
     else:
         asked1 = rounds[1][0]
         if meet == "tighten":
-            assert asked1 == pytest.approx(max(mission.risk - (up0 - ins0), 0.25 * mission.risk))
             # doubled samples when the gap is mostly the samples', else a finer time grid
             assert (rounds[1][5], rounds[1][6]) in ((128, nt0), (64, 1 + 2 * 18))
+            line, = [ln for ln in lines if "meet (tighten) round 2" in ln]
+            gap, grid, samples = map(float, re.search(
+                r"gap ([\d.]+): time grid (-?[\d.]+), samples (-?[\d.]+)", line).groups())
+            assert gap == pytest.approx(up0 - ins0, abs=1e-4)
+            # with doubled samples the samples' part is expected halved, else the whole gap
+            expected = grid + samples / 2 if rounds[1][5] == 128 else up0 - ins0
+            assert asked1 == pytest.approx(max(mission.risk - expected, 0.25 * mission.risk), abs=2e-4)
+            assert ("expected" in line) == (rounds[1][5] == 128)
         else:
             assert asked1 == mission.risk and rounds[1][5] == 64
     assert r.mission is mission
