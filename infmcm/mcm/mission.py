@@ -456,7 +456,7 @@ class SearchMission:
         ``meet_max_samples``, default 4 x the first pass's), since more samples is what
         shrinks that part, and asks R - (time-grid part + sample part / 2) instead: the
         plan's fit to its samples shrinks as 1 / n (on the paper's cases the whole gap
-        went from 0.028-0.047 on 512 samples to 0.011-0.021 on 1024, README); should the
+        went from 0.029-0.047 on 512 samples to 0.013-0.021 on 1024, README); should the
         next pass miss R all the same, the round after measures its gap again. Otherwise
         it refines the time grid 1.5 x (``element_s`` / 1.5,
         or ``n_time`` x 1.5; at most 4 x the first pass's elements; not a given ``time``).
@@ -512,10 +512,13 @@ class SearchMission:
         ``plan_start``: how a solve that starts from a plan (a cut, or a stretched warm
         start) gets its start values on its own time grid. 'interpolated' (default): the
         plan's states and rudder interpolated at the grid's points, which violates the
-        grid's collocation equations where the grids differ; 'collocated': the rudder
-        averaged over each of the grid's elements and the states solved from the grid's
-        discretised dynamics under it (:meth:`collocated_track`; Radau grids, others
-        keep 'interpolated'), so that the start is feasible but for the bounds.
+        grid's collocation equations where the grids differ; 'collocated': one rudder
+        per element of the grid, the one that ends the element on the plan's heading,
+        and the states solved from the grid's discretised dynamics under it
+        (:meth:`collocated_track`; Radau grids, others keep 'interpolated'), so that the
+        start violates no equation (the derivatives at tau = 0 aside, which no
+        collocation equation ties). Not the default: over eight seeds of the paper's case
+        1 it took 8 % fewer iterations for missions 2.3 % longer (README).
 
         ``early_stop`` (with 'shorten', validation and meeting rounds left): in each pass
         that another round may follow, the first accepted plan whose in-sample risk is
