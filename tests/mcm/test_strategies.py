@@ -391,8 +391,8 @@ def _worst_residuals(mission, track, T, grid):
 def test_collocated_track_satisfies_the_discretised_dynamics(steering):
     """A plan cut to a shorter time and laid on a new grid: read by interpolation it
     violates the new grid's collocation equations; collocated_track's start satisfies
-    them (and the ODEs, the rudder held per element), its rudder the element mean of the
-    plan's."""
+    them (and the ODEs, the rudder held per element), its rudder ending each element on
+    the plan's heading ('heading') or the plan's mean over the element ('mean')."""
     from infmcm.mcm.mission import Collocation
 
     mission = small_mission(steering=steering)
