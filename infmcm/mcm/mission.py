@@ -29,7 +29,7 @@ from ..dsl.measures import INTEGRAL_NODES
 from ..errors import ModelError
 from ..sampling import MonteCarlo, SampleRule, Sobol
 from ..transcribe.options import Collocation
-from ..transcribe.quadrature import lagrange_derivative_matrix
+from ..transcribe.quadrature import cumulative_matrix
 from .seafloor import SeaFloor
 from .sensor import ForwardLookingSonar
 from .patterns import racetrack
@@ -990,22 +990,16 @@ class SearchMission:
             raise ModelError(f"collocated_track needs a Radau Collocation grid, got {grid!r}")
         if rudder not in ("heading", "mean"):
             raise ModelError(f"collocated_track rudder = {rudder!r}: choose 'heading' or 'mean'")
-        from numpy.polynomial import legendre as L
+        from ..transcribe.pyomo_model import scheme_grid
 
         T = float(mission_time_s)
-        nfe, ncp = grid.nfe, grid.ncp
-        # Radau IIA nodes on (0, 1]: the roots of P_ncp(2s - 1) - P_ncp-1(2s - 1)
-        c = np.zeros(ncp + 1)
-        c[ncp], c[ncp - 1] = 1.0, -1.0
-        s = np.sort(np.real(L.legroots(c)) + 1.0) / 2.0
-        s[-1] = 1.0
-        A1 = np.linalg.inv(lagrange_derivative_matrix(np.concatenate(([0.0], s)))[1:, 1:])
-        # Pyomo.DAE's element ends and points as it stores them (rounded to 6 decimals);
-        # its collocation equations place the points at the exact roots on each element
-        tau_ends = np.round(np.arange(nfe + 1) / nfe, 6)
-        tau_pts = np.round(tau_ends[:-1, None] + np.diff(tau_ends)[:, None] * s[None, :], 6)
-        times = T * np.concatenate(([0.0], tau_pts.ravel()))
-        times[-1] = T
+        stored, exact, tau_ends = scheme_grid(grid)
+        # z(points) = z(start) + C z'(points), element by element (tau units)
+        C = cumulative_matrix(exact, tau_ends, grid)
+        pos = {p: i for i, p in enumerate(exact.tolist())}
+        elements = [(pos[a], np.nonzero((exact > a) & (exact <= b))[0])
+                    for a, b in zip(tau_ends[:-1].tolist(), tau_ends[1:].tolist())]
+        times = T * stored  # start values are read at the points as Pyomo stores them
         frac = (np.arange(32) + 0.5) / 32  # the element mean of the rudder, midpoint rule
         states = []
         for k, v in enumerate(self.vehicles):
@@ -1024,16 +1018,15 @@ class SearchMission:
             n = len(times)
             x, y, psi, r, u = (np.empty(n) for _ in range(5))
             x[0], y[0], psi[0], r[0], u[0] = v.x0, v.y0, v.heading0, v.turn_rate0, np.nan
-            one = np.ones(ncp)
-            for e in range(nfe):
-                i0, sel = e * ncp, slice(1 + e * ncp, 1 + (e + 1) * ncp)
-                A = T * (tau_ends[e + 1] - tau_ends[e]) * A1  # z_1: = z_0 + A z' on the element
+            for e, (i0, sel) in enumerate(elements):
+                one = np.ones(len(sel))
+                A = T * C[np.ix_(sel, sel)]  # z(sel) = z(i0) + A z'(sel) on the element, seconds
                 if self.steering == "quasi_steady":
                     # psi_c = psi_0 + (A 1) K u
-                    free, per_u = np.zeros(ncp), (A @ one) * v.K
+                    free, per_u = np.zeros(len(sel)), (A @ one) * v.K
                 else:
                     # r' = (K u - r) / T_n: (I + A / T_n) r = r_0 + A 1 K u / T_n, psi = psi_0 + A r
-                    M = np.eye(ncp) + A / v.T
+                    M = np.eye(len(sel)) + A / v.T
                     r_free, r_per_u = np.linalg.solve(M, np.column_stack((r[i0] * one, (A @ one) * v.K / v.T))).T
                     free, per_u = A @ r_free, A @ r_per_u
                 if rudder == "mean":

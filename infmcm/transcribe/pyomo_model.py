@@ -219,6 +219,20 @@ def discretise(t: Transcription):
         t.elements[p] = list(elements)
 
 
+def scheme_grid(option, bounds=(0.0, 1.0)):
+    """The grid Pyomo.DAE makes of ``bounds`` under ``option``, as :func:`discretise`
+    reads it: (the points as Pyomo stores them, their exact positions in the scheme,
+    the element ends), from the transformation applied to a model holding only the
+    interval."""
+    m = pyo.ConcreteModel()
+    m.t = ContinuousSet(bounds=bounds)
+    pyo.TransformationFactory(option.pyomo_transformation).apply_to(m, wrt=m.t, **option.pyomo_arguments())
+    pts = list(m.t.ordered_data())
+    elements = m.t.get_finite_elements()
+    exact = quadrature.scheme_points(pts, elements, m.t.get_discretization_info().get("tau_points"))
+    return np.asarray(pts, dtype=float), exact, np.asarray(elements, dtype=float)
+
+
 def _start_function(start, var):
     if start is None:
         return None
