@@ -518,7 +518,7 @@ class SearchMission:
         (:meth:`collocated_track`; Radau grids, others keep 'interpolated'), so that the
         start violates no equation (the derivatives at tau = 0 aside, which no
         collocation equation ties). Not the default: over eight seeds of the paper's case
-        1 it took 8 % fewer iterations for missions 2.3 % longer (README).
+        1 its missions came out 0.4 % longer, in 10 % more iterations (README).
 
         ``early_stop`` (with 'shorten', validation and meeting rounds left): in each pass
         that another round may follow, the first accepted plan whose in-sample risk is
