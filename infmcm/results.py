@@ -101,9 +101,8 @@ class Results:
                 values[comp] = _array_of(tr, pv, comp.parameters)
         for d in m.derivatives():
             derivs[deriv_key(d)] = _array_of(tr, tr.derivs[deriv_key(d)], d.variable.parameters)
-        obj = next(tr.pyomo.component_data_objects(pyo.Objective, active=True))
         try:
-            objective = float(pyo.value(obj, exception=False)) if loaded else np.nan
+            objective = tr.objective_value() if loaded else np.nan
         except (TypeError, ValueError, ZeroDivisionError, OverflowError):
             objective = np.nan
         return cls(
@@ -122,7 +121,9 @@ class Results:
             log=log,
             scheme={p.name: tr.time_options[p].describe() for p in m.infinite_parameters},
             rules={p.name: tr.rules[p].describe() for p in m.random_parameters},
-            kernels={_measure_label(meas): kern.describe() for meas, _, kern in tr.kernels.values()},
+            kernels={_measure_label(meas): kern.describe()
+                     + ("; IPOPT's objective itself" if key == tr.objective_kernel else "")
+                     for key, (meas, _, kern) in tr.kernels.items()},
         )
 
     # ---------------------------------------------------------------- access

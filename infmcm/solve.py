@@ -258,6 +258,8 @@ def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kern
     except Exception as exc:  # IPOPT aborted inside an evaluation, or Pyomo failed
         code, message, error = None, f"{type(exc).__name__}: {exc}", exc
     solve_s = _time.perf_counter() - t1
+    if error is None:
+        tr.refresh_kernel_values()
     if stream is not None and stream is not sys.stdout:
         stream.close()
 

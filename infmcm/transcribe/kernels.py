@@ -681,11 +681,17 @@ def grey_box_class():
     from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxModel
 
     class KernelGreyBox(ExternalGreyBoxModel):
-        def __init__(self, kernel, u0, name):
+        """R(u) as the grey box's one output (``value == R(u)`` is then an equality of
+        the NLP), or, with ``objective`` the sign (+1 to minimise, -1 to maximise), as
+        the NLP's objective itself (no output): IPOPT's line search then measures its
+        progress on R, not on the output variable with R in a constraint."""
+
+        def __init__(self, kernel, u0, name, objective=None):
             self.kernel = kernel
             self._u = np.asarray(u0, dtype=float)
             self._lam = np.zeros(1)
             self._name = name
+            self._sign = objective
             self._rows, self._cols = np.tril_indices(kernel.n)
             self._flat = self._rows * kernel.n + self._cols  # np.take: 3x faster than H[rows, cols]
 
@@ -693,14 +699,15 @@ def grey_box_class():
             return [f"u[{k}]" for k in range(self.kernel.n)]
 
         def output_names(self):
-            return [self._name]
+            return [] if self._sign is not None else [self._name]
 
         def equality_constraint_names(self):
             return []
 
         def finalize_block_construction(self, pyomo_block):
-            R, _, _ = self.kernel.evaluate(self._u)
-            pyomo_block.outputs[self._name].value = R
+            if self._sign is None:
+                R, _, _ = self.kernel.evaluate(self._u)
+                pyomo_block.outputs[self._name].value = R
 
         def set_input_values(self, input_values):
             self._u = np.asarray(input_values, dtype=float).copy()
@@ -717,16 +724,41 @@ def grey_box_class():
             return sparse.coo_matrix((g, (np.zeros(n, dtype=int), np.arange(n))), shape=(1, n))
 
         def evaluate_hessian_outputs(self):
-            H = self.kernel.evaluate(self._u)[2]
+            return self._lower(self._lam[0], self.kernel.evaluate(self._u)[2])
+
+        def _lower(self, factor, H):
             n = self.kernel.n
-            data = self._lam[0] * np.take(H, self._flat)
+            data = factor * np.take(H, self._flat)
             return sparse.coo_matrix((data, (self._rows, self._cols)), shape=(n, n))
+
+        # the objective form (PyNumero multiplies the Hessian by IPOPT's obj_factor)
+        def has_objective(self):
+            return self._sign is not None
+
+        def evaluate_objective(self):
+            return self._sign * float(self.kernel.value(self._u))
+
+        def evaluate_grad_objective(self, out=None):
+            g = self._sign * np.asarray(self.kernel.evaluate(self._u)[1], dtype=float)
+            if out is not None:
+                np.copyto(out, g)
+                return out
+            return g
+
+        def evaluate_hessian_objective(self):
+            return self._lower(self._sign, self.kernel.evaluate(self._u)[2])
 
     return KernelGreyBox
 
 
-def build_kernel_block(t, measure, name):
-    """Add the grey-box block of ``measure`` to the Pyomo model; return its output var."""
+def build_kernel_block(t, measure, name, objective=None):
+    """Add the grey-box block of ``measure`` to the Pyomo model; return its output var.
+
+    ``objective`` (+1 minimise, -1 maximise): the measure is the model's objective and
+    the block gives it to IPOPT as the NLP's objective; the var returned is then a
+    plain variable of the block that no equation holds, set to R at the start and by
+    :meth:`~infmcm.transcribe.pyomo_model.Transcription.refresh_kernel_values` after
+    a solve."""
     from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxBlock
 
     integ, z, thetas = match(measure)
@@ -756,8 +788,14 @@ def build_kernel_block(t, measure, name):
     Model = grey_box_class()
     blk = ExternalGreyBoxBlock()
     t.pyomo.add_component(name, blk)
-    blk.set_external_model(Model(kernel, u0, "value"), inputs=inputs)
-    out = blk.outputs["value"]
+    blk.set_external_model(Model(kernel, u0, "value", objective=objective), inputs=inputs)
+    if objective is None:
+        out = blk.outputs["value"]
+    else:
+        import pyomo.environ as pyo
+
+        blk.add_component("objective_value", pyo.Var(initialize=kernel.value(np.asarray(u0, dtype=float))))
+        out = blk.objective_value
     if not np.isfinite(out.value if out.value is not None else np.nan):
         raise TranscriptionError(f"kernel '{name}' is not finite at the start values")
     return out, kernel

@@ -67,6 +67,9 @@ class Transcription:
     kernels: dict = field(default_factory=dict)  #: id(measure) -> (measure, output var, kernel)
     forms: dict = field(default_factory=dict)  #: id(measure) -> (measure, MeasureForm)
     constraints: dict = field(default_factory=dict)  #: Constraint -> Pyomo constraint
+    #: id of the kernel measure that is the whole objective and IPOPT's objective itself
+    #: (:func:`build_measures`), or None: the objective is then a Pyomo objective
+    objective_kernel: int | None = None
     seconds: dict = field(default_factory=dict)  #: step name -> seconds
     _positions: dict = field(default_factory=dict)  #: InfiniteParameter -> {grid point: exact}
 
@@ -112,6 +115,24 @@ class Transcription:
     def measure_forms(self):
         """[(measure, form)] for every measure in the model."""
         return list(self.forms.values())
+
+    def refresh_kernel_values(self):
+        """Set the variable of an objective kernel (no equation holds it) to R at its
+        inputs' current values (after a solve has loaded them)."""
+        if self.objective_kernel is None:
+            return
+        _, out, kernel = self.kernels[self.objective_kernel]
+        v = np.array([np.nan if x.value is None else float(x.value)
+                      for x in out.parent_block().inputs.values()])
+        out.set_value(float(kernel.value(v)) if np.all(np.isfinite(v)) else None, skip_validation=True)
+
+    def objective_value(self):
+        """The objective at the Pyomo model's current values (nan where undefined)."""
+        if self.objective_kernel is not None:
+            out = self.kernels[self.objective_kernel][1]
+            return np.nan if out.value is None else float(out.value)
+        obj = next(self.pyomo.component_data_objects(pyo.Objective, active=True))
+        return float(pyo.value(obj, exception=False))
 
 
 def _pyomo_name(pm, name):
@@ -465,10 +486,15 @@ def build_measures(t: Transcription, writer: PyomoWriter, default_form: MeasureF
     for key, form in planner.forms.items():
         t.forms[key] = (planner.measures[key], form)
     pm = t.pyomo
+    objective = _objective_kernel(t, planner)
     for k, m in enumerate(planner.kernels()):
         name = _pyomo_name(pm, (m.name or f"{m.symbol}_{k}") + "_kernel")
-        out, kernel = kernels.build_kernel_block(t, m, name)
+        sign = None
+        if id(m) == objective:
+            sign = 1.0 if t.model.objective.sense == "min" else -1.0
+        out, kernel = kernels.build_kernel_block(t, m, name, objective=sign)
         t.kernels[id(m)] = (m, out, kernel)
+    t.objective_kernel = objective
     lifted = planner.lifted()
     for k, m in enumerate(lifted):
         name = m.name or f"{m.symbol}_{k}"
@@ -494,6 +520,26 @@ def build_measures(t: Transcription, writer: PyomoWriter, default_form: MeasureF
             pm.add_component(_pyomo_name(pm, (m.name or f"{m.symbol}") + "_def"), con)
             for idx, a, rhs in cons:
                 con[idx[0] if len(idx) == 1 else idx] = a - rhs == 0
+
+
+def _objective_kernel(t, planner):
+    """id of the kernel measure that is the whole objective and appears in no
+    constraint, else None. Such a measure is given to IPOPT as the NLP's objective
+    (:func:`kernels.build_kernel_block`), not as an output variable minimised under the
+    equation ``output == R``: with the output form IPOPT's filter line search treats R
+    as a constraint and accepts steps that raise it while they lower the output; on
+    the paper's case 1 (one vehicle, seed 0) that made the re-optimisations of cut
+    plans wander for hundreds of iterations (README *Transcription*)."""
+    from ..dsl.expressions import walk
+
+    expr = t.model.objective.expr
+    if not isinstance(expr, Measure) or id(expr) not in {id(m) for m in planner.kernels()}:
+        return None
+    for c in t.model.constraints:
+        for e in (c.body, c.lb, c.ub):
+            if isinstance(e, Expr) and any(n is expr for n in walk(e)):
+                return None
+    return id(expr)
 
 
 def _safe_value(e):
@@ -551,6 +597,8 @@ def build_constraints(t: Transcription, writer: PyomoWriter):
 
 def build_objective(t: Transcription, writer: PyomoWriter):
     o = t.model.objective
+    if t.objective_kernel is not None:
+        return  # the kernel's grey box is the NLP's objective
     expr = writer.expr(o.expr, {})
     sense = pyo.minimize if o.sense == "min" else pyo.maximize
     t.pyomo.add_component(_pyomo_name(t.pyomo, o.name), pyo.Objective(expr=expr, sense=sense))
