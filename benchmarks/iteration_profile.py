@@ -11,8 +11,11 @@ from the spiral, the risk as a kernel whatever the grid, runs IPOPT for at most
 limit, lets it converge: the status and the minimised risk are printed) with
 ``print_timing_statistics`` in a subprocess, and prints IPOPT's problem size and its
 timing entries in milliseconds per iteration: the function evaluations
-(the measure kernel's grey box is evaluated in the "equality constraint Jacobian" call,
-which asks for its gradient first, and its Hessian in "Lagrangian Hessian") against the
+(the risk kernel is this fixed-time problem's whole objective, so its grey box is
+IPOPT's objective since 2026-12-18 and is evaluated in the "objective function" call,
+which computes its jets, and in "objective function gradient"; a kernel in a constraint
+is evaluated in "equality constraints" and "equality constraint Jacobian"; the Hessian
+either way in "Lagrangian Hessian") against the
 linear algebra (``PDSystemSolverTotal``: MUMPS on the KKT system). IPOPT's entries are
 CPU seconds of the whole process: where the kernel runs on numba's threads they count
 each thread, so the wall-clock seconds per iteration are printed too. Then it times the
@@ -39,7 +42,7 @@ from _common import add_element_s, element_s_of  # noqa: E402
 #: IPOPT timing entries printed, in this order (name as IPOPT prints it, indent)
 ENTRIES = [("OverallAlgorithm", 0), ("Function Evaluations", 0), ("Equality constraints", 1),
            ("Equality constraint Jacobian", 1), ("Lagrangian Hessian", 1),
-           ("Objective function", 1), ("PDSystemSolverTotal", 0),
+           ("Objective function", 1), ("Objective function gradient", 1), ("PDSystemSolverTotal", 0),
            ("LinearSystemBackSolve", 1), ("UpdateBarrierParameter", 0),
            ("ComputeAcceptableTrialPoint", 0), ("CheckConvergence", 0)]
 SIZES = ["Total number of variables", "Total number of equality constraints",
