@@ -27,7 +27,7 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.dae import ContinuousSet, DerivativeVar
 
-from ..dsl.expressions import Add, Call, Const, Div, Expr, Mul, Neg, Pow
+from ..dsl.expressions import Add, Call, Const, Div, Expr, Mul, Neg, Pow, walk
 from ..dsl.measures import Integral, Measure, MeasureForm
 from ..dsl.model import InfiniteModel
 from ..dsl.parameters import InfiniteParameter, Parameter, RandomComponent, RandomParameter
@@ -530,8 +530,6 @@ def _objective_kernel(t, planner):
     as a constraint and accepts steps that raise it while they lower the output; on
     the paper's case 1 (one vehicle, seed 0) that made the re-optimisations of cut
     plans wander for hundreds of iterations (README *Transcription*)."""
-    from ..dsl.expressions import walk
-
     expr = t.model.objective.expr
     if not isinstance(expr, Measure) or id(expr) not in {id(m) for m in planner.kernels()}:
         return None
