@@ -159,6 +159,7 @@ def solve(
     *,
     measure_form="auto",
     kernel_states="integrated",
+    eliminate_derivatives=True,
     options=None,
     time_limit=None,
     warm_start=None,
@@ -184,6 +185,13 @@ def solve(
         with f of the other inputs; :class:`~infmcm.transcribe.kernels.IntegratedStatesKernel`),
         so its dense Hessian block has fewer rows (README *Transcription*). "inputs":
         every state the kernel's integrand uses is an input of the kernel.
+    eliminate_derivatives : bool
+        True (default): each derivative value that a discretisation equation defines is
+        substituted by that equation's linear form in the states, and the equation and
+        the value leave the NLP (:func:`~infmcm.transcribe.pyomo_model.eliminate_derivatives_of`;
+        the same discretised problem in a KKT system about half the size on the paper's
+        cases); the values are set from the states after the solve. False keeps them as
+        IPOPT variables with their equations (the form before 2026-12-18).
     options : dict
         IPOPT options passed through unchanged (``max_iter``, ``tol``, ``mu_strategy``...).
     time_limit : float
@@ -227,17 +235,18 @@ def solve(
         limits = threadpool_limits(limits=blas_threads, user_api="blas")
     with limits:  # the transcription evaluates the kernels too (their start values)
         return _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kernel_states,
-                                     time_limit, warm_start, progress, progress_every, tee, check)
+                                     time_limit, warm_start, progress, progress_every, tee, check,
+                                     eliminate_derivatives)
 
 
 def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kernel_states, time_limit,
-                          warm_start, progress, progress_every, tee, check):
+                          warm_start, progress, progress_every, tee, check, eliminate_derivatives=True):
     from .results import Results
     from .transcribe.pyomo_model import transcribe
 
     t0 = _time.perf_counter()
     tr = transcribe(model, time=time, samples=samples, measure_form=measure_form, warm_start=warm_start,
-                    kernel_states=kernel_states)
+                    kernel_states=kernel_states, eliminate_derivatives=eliminate_derivatives)
     transcribe_s = _time.perf_counter() - t0
 
     stream = None
@@ -260,6 +269,7 @@ def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kern
     solve_s = _time.perf_counter() - t1
     if error is None:
         tr.refresh_kernel_values()
+        tr.refresh_derivative_values()
     if stream is not None and stream is not sys.stdout:
         stream.close()
 

@@ -17,6 +17,7 @@ time grid at least 5 times finer than the optimiser's.
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 from dataclasses import dataclass, field
 
@@ -80,11 +81,22 @@ class Track:
     mission_time_s: float
     rudder_hold: str = "linear"
 
-    def rudder(self, v: int):
-        t = self.times_s
-        u = np.asarray(self.states[v]["u"])
+    def rudder_knots(self, v: int):
+        """(times s, rudder rad) of vehicle v's rudder where it is given (finite)."""
+        u = np.asarray(self.states[v]["u"], dtype=float)
         mask = np.isfinite(u)
-        t, u = t[mask], u[mask]
+        return np.asarray(self.times_s, dtype=float)[mask], u[mask]
+
+    def rudder_at(self, v: int, times_s) -> np.ndarray:
+        """Vehicle v's rudder at ``times_s`` as :meth:`rudder` reads it, vectorised."""
+        t, u = self.rudder_knots(v)
+        s = np.asarray(times_s, dtype=float)
+        if self.rudder_hold == "right":
+            return u[np.minimum(np.searchsorted(t, s, side="left"), len(t) - 1)]
+        return np.interp(s, t, u)
+
+    def rudder(self, v: int):
+        t, u = self.rudder_knots(v)
         if self.rudder_hold == "right":
             def f(s):
                 k = min(int(np.searchsorted(t, s, side="left")), len(t) - 1)
@@ -440,7 +452,8 @@ class SearchMission:
               strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
               meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
-              early_stop=None, kernel_states="integrated", blas_threads=1, plan_start="interpolated"):
+              early_stop=None, kernel_states="integrated", blas_threads=1, plan_start="interpolated",
+              eliminate_derivatives=True):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -506,6 +519,9 @@ class SearchMission:
         kernel forms x and y from the headings (one input per vehicle and time point);
         'inputs', x, y and the heading are all inputs (the path before 2026-12-17). The
         log's first line of each pass says which inputs the kernel got.
+        ``eliminate_derivatives`` (:func:`infmcm.solve.solve`): True (default), the
+        derivative values leave the NLP, substituted by their discretisation equations;
+        False keeps them as IPOPT variables (the form before 2026-12-18).
         ``blas_threads``: the BLAS threads while IPOPT runs (:func:`infmcm.solve.solve`,
         default 1; None leaves them).
 
@@ -521,13 +537,14 @@ class SearchMission:
         1 its missions came out 0.4 % longer, in 10 % more iterations (README).
 
         ``early_stop`` (with 'shorten', validation and meeting rounds left): in each pass
-        that another round may follow, the first accepted plan whose in-sample risk is
-        at least ``early_stop`` x the pass's asked risk is validated at once (as the
-        pass's validation would be, the same seed); if its upper bound misses R, the
-        pass stops there and the next round starts, instead of shortening plans that
-        the next round's lower target would lengthen again; if it meets R, the pass goes
-        on. The validation is the pass's own when it stops, so it costs nothing then
-        and one evaluation otherwise. None (default): every pass runs to the end
+        that another round may follow, every accepted plan whose in-sample risk is at
+        least ``early_stop`` x the pass's asked risk is validated at once (as the pass's
+        validation would be, the same seed) until one misses: the first whose upper
+        bound misses R stops the pass there and the next round starts, instead of
+        shortening plans that the next round's lower target would lengthen again; while
+        they meet R, the pass goes on. The validation of the plan it stops at is the
+        pass's own, so only the checks of plans that met R cost an evaluation each
+        (before 2026-12-18 only the first such plan was checked). None (default): every pass runs to the end
         (``benchmarks/solve_options.py --sets default,early`` compares them).
         """
         if start_time_s is not None and not (isinstance(start_time_s, (int, float))
@@ -558,7 +575,7 @@ class SearchMission:
                   strategy=strategy, risk_band=risk_band, time_tol=time_tol, max_steps=max_steps,
                   log=log, measure_form=measure_form, start_time_s=start_time_s,
                   warm_options=warm_options, kernel_states=kernel_states, blas_threads=blas_threads,
-                  plan_start=plan_start)
+                  plan_start=plan_start, eliminate_derivatives=eliminate_derivatives)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -675,9 +692,9 @@ class SearchMission:
                              seed=seed + 10_000_019 + 7919 * k)
 
     def _early_check(self, k, rule, asked, seed, validation_factor, early_at):
-        """The early check of round k (see :meth:`_shorten`): validate the first
-        accepted plan whose in-sample risk is at least ``early_at`` x the asked risk, as
-        round k's validation would; the evaluation lands in the returned dict."""
+        """The early check of round k (see :meth:`_shorten`): validate an accepted plan
+        whose in-sample risk is at least ``early_at`` x the asked risk, as round k's
+        validation would; the last evaluation lands in the returned dict."""
         box = {}
 
         def check(track, R, results):
@@ -706,7 +723,7 @@ class SearchMission:
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
                     warm_options=None, early_check=None, early=None, kernel_states="integrated",
-                    blas_threads=1, plan_start="interpolated"):
+                    blas_threads=1, plan_start="interpolated", eliminate_derivatives=True):
         """One pass of :meth:`solve` (no meeting rounds). ``early_check``: see
         :meth:`_shorten`; ``early`` the dict it fills ('results', 'validation'), so that
         the pass's validation is not computed twice."""
@@ -727,7 +744,8 @@ class SearchMission:
         ws = warm_start.results if isinstance(warm_start, MissionResult) else warm_start
         kw = dict(time=time, samples=samples, options=opts, progress=progress,
                   time_limit=time_limit, check=check, measure_form=measure_form,
-                  kernel_states=kernel_states, grid_for=grid_for,
+                  kernel_states=kernel_states, eliminate_derivatives=eliminate_derivatives,
+                  grid_for=grid_for,
                   warm_options=warm_options, blas_threads=blas_threads, plan_start=plan_start)
         history = []
         if strategy == "direct":
@@ -854,7 +872,6 @@ class SearchMission:
             found.append((tf, best_track))
             got = early_check(best_track, R, res) if early_check is not None else None
             if got is not None:
-                early_check = None  # asked until it first answers
                 ev, met_fresh = got
                 if not met_fresh:
                     if log:
@@ -1043,17 +1060,19 @@ class SearchMission:
 
     # ------------------------------------------------------------------ evaluate
     def simulate(self, track: Track, n_time: int) -> Track:
-        """Re-integrate every vehicle under the track's rudder on a grid of n_time points."""
+        """Re-integrate every vehicle under the track's rudder on a grid of n_time points
+        (:meth:`NomotoVehicle.simulate_held <infmcm.mcm.vehicle.NomotoVehicle.simulate_held>`:
+        the steering in closed form piece by piece, the positions by Gauss-Legendre)."""
         t = np.linspace(0.0, track.mission_time_s, n_time)
         states = []
         for k, v in enumerate(self.vehicles):
-            y = v.simulate(t, track.rudder(k), self.length_unit_m)
-            u = np.array([track.rudder(k)(s) for s in t])
-            states.append({"x": y[0], "y": y[1], "psi": y[2], "r": y[3], "u": u})
+            kt, ku = track.rudder_knots(k)
+            y = v.simulate_held(t, kt, ku, track.rudder_hold, self.length_unit_m)
+            states.append({"x": y[0], "y": y[1], "psi": y[2], "r": y[3], "u": track.rudder_at(k, t)})
         return Track(t, states, track.mission_time_s, rudder_hold="linear")
 
     def evaluate(self, track: Track, seafloor=None, n_samples=4000, n_time=1000, seed=1,
-                 rule=None, replicates=None, simulate=True, chunk=2000) -> Evaluation:
+                 rule=None, replicates=None, simulate=True, chunk=2000, threads=None) -> Evaluation:
         """Residual risk of ``track`` on ``seafloor`` (default: the mission's), by numpy:
         the vehicles are re-simulated under the track's rudder on ``n_time`` points, the
         exposure integrated by the trapezoidal rule, the risk averaged over fresh samples.
@@ -1063,7 +1082,10 @@ class SearchMission:
         as it is (``replicates`` 1) or replicated ``replicates`` times. The standard error is the spread of the replicate means over
         sqrt(replicates) and the 95 % interval Student's t on it (valid for randomised
         QMC, where the i.i.d. formula is not). ``replicates=1`` with a Monte Carlo rule
-        gives the i.i.d. error instead; a non-random rule (FixedSamples) gets no error."""
+        gives the i.i.d. error instead; a non-random rule (FixedSamples) gets no error.
+        The samples are evaluated in chunks of ``chunk`` on ``threads`` threads (default:
+        the machine's cores; numpy releases the GIL in its array operations), each chunk
+        the same arithmetic whatever the threads."""
         t0 = _time.perf_counter()
         fine = self.simulate(track, n_time) if simulate else track
         k = (8 if rule is None else 1) if replicates is None else int(replicates)
@@ -1078,14 +1100,30 @@ class SearchMission:
         states = [(st["x"][:, None], st["y"][:, None], st["psi"][:, None], None) for st in fine.states]
         dist = self.area.distribution()
         frames, means = [], []
-        for rep, r in enumerate(rules):
-            s = r.samples(dist)
-            exposure = np.empty(s.n)
-            for a in range(0, s.n, chunk):
-                wx = s.points[a:a + chunk, 0][None, :]
-                wy = s.points[a:a + chunk, 1][None, :]
-                g = self.exposure_rate(states, wx, wy, seafloor=floor)
-                exposure[a:a + chunk] = np.trapezoid(g, t, axis=0)
+        if threads is None:
+            threads = os.cpu_count() or 1
+        if not (isinstance(threads, int) and threads >= 1):
+            raise ModelError(f"evaluate: threads = {threads!r}; give a whole number >= 1")
+        sets = [r.samples(dist) for r in rules]
+        parts = [(i, a) for i, s in enumerate(sets) for a in range(0, s.n, chunk)]
+
+        def part(job):
+            i, a = job
+            pts = sets[i].points[a:a + chunk]
+            g = self.exposure_rate(states, pts[:, 0][None, :], pts[:, 1][None, :], seafloor=floor)
+            return np.trapezoid(g, t, axis=0)
+
+        if threads > 1 and len(parts) > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(max_workers=min(threads, len(parts))) as pool:
+                done = list(pool.map(part, parts))
+        else:
+            done = [part(j) for j in parts]
+        exposures = [np.empty(s.n) for s in sets]
+        for (i, a), e in zip(parts, done):
+            exposures[i][a:a + chunk] = e
+        for rep, (s, exposure) in enumerate(zip(sets, exposures)):
             q = np.exp(-exposure)
             means.append(float(s.weights @ q))
             frames.append((rep, s, exposure, q))

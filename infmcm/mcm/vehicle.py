@@ -95,3 +95,61 @@ class NomotoVehicle:
         if not sol.success:
             raise ModelError(f"simulating the vehicle failed: {sol.message}")
         return sol.y
+
+    def simulate_held(self, times_s, knot_t, knot_u, hold, length_unit_m, piece_s=1.0, nodes=10):
+        """:meth:`simulate` for a rudder given by knots (``knot_t`` s, ``knot_u`` rad):
+        ``hold`` 'right', u_k on (t_k-1, t_k] (u_0 before the first knot, the last
+        after), or 'linear', interpolated (constant beyond the ends), as
+        :meth:`Track.rudder <infmcm.mcm.mission.Track.rudder>` reads them. On each piece
+        between the output times and the knots (cut to at most ``piece_s`` seconds) the
+        rudder is affine, so the turn rate and the heading are closed-form
+        (r' = (K u - r) / T); x and y integrate V cos(psi), V sin(psi) by
+        Gauss-Legendre with ``nodes`` points a piece. Agrees with :meth:`simulate` to
+        its tolerance (tests) at a fraction of its cost; returns (4, len(times_s))."""
+        times = np.asarray(times_s, dtype=float)
+        kt = np.asarray(knot_t, dtype=float)
+        ku = np.asarray(knot_u, dtype=float)
+        if hold not in ("right", "linear"):
+            raise ModelError(f"simulate_held hold = {hold!r}: choose 'right' or 'linear'")
+        if kt.ndim != 1 or kt.shape != ku.shape or kt.size == 0 or not np.all(np.isfinite(ku)):
+            raise ModelError("simulate_held: give the rudder as matching, finite knot arrays")
+        if times.ndim != 1 or times.size < 2 or np.any(np.diff(times) <= 0):
+            raise ModelError("simulate_held: times_s must increase strictly, at least two of them")
+        B = np.union1d(times, kt[(kt > times[0]) & (kt < times[-1])])
+        steps = np.maximum(1, np.ceil(np.diff(B) / piece_s).astype(int))
+        if np.any(steps > 1):  # split long pieces evenly
+            B = np.concatenate([np.linspace(a, b, s, endpoint=False) for a, b, s
+                                in zip(B[:-1], B[1:], steps)] + [B[-1:]])
+        a, b = B[:-1], B[1:]
+        h = b - a
+        if hold == "right":
+            k = np.minimum(np.searchsorted(kt, 0.5 * (a + b), side="left"), kt.size - 1)
+            c0, c1 = ku[k], np.zeros_like(h)
+        else:
+            c0 = np.interp(a, kt, ku)
+            c1 = (np.interp(b, kt, ku) - c0) / h
+        K, T = self.K, self.T
+        # on a piece, sigma from its start: r = K c0 - K c1 T + K c1 sigma + D exp(-sigma / T),
+        # D = r_a - K c0 + K c1 T; psi = psi_a + (K c0 - K c1 T) sigma + K c1 sigma^2 / 2
+        # + D T (1 - exp(-sigma / T))
+        e = np.exp(-h / T)
+        lin, quad = K * (c0 - c1 * T), 0.5 * K * c1
+        n = h.size
+        D = np.empty(n)
+        r = float(self.turn_rate0)
+        for i in range(n):  # the turn rate's linear recursion, piece by piece
+            D[i] = r - lin[i]
+            r = lin[i] + K * c1[i] * h[i] + D[i] * e[i]
+        dpsi = lin * h + quad * h * h + D * T * (1.0 - e)
+        psi_a = self.heading0 + np.concatenate(([0.0], np.cumsum(dpsi)))
+        xg, wg = np.polynomial.legendre.leggauss(nodes)
+        sg = 0.5 * h[:, None] * (xg[None, :] + 1.0)  # (n, nodes)
+        psi_g = (psi_a[:-1, None] + lin[:, None] * sg + quad[:, None] * sg * sg
+                 + (D * T)[:, None] * (1.0 - np.exp(-sg / T)))
+        V = self.speed(length_unit_m)
+        half = 0.5 * V * h
+        x = self.x0 + np.concatenate(([0.0], np.cumsum(half * (np.cos(psi_g) @ wg))))
+        y = self.y0 + np.concatenate(([0.0], np.cumsum(half * (np.sin(psi_g) @ wg))))
+        r_b = np.concatenate(([self.turn_rate0], lin + K * c1 * h + D * e))
+        idx = np.searchsorted(B, times)
+        return np.vstack([x[idx], y[idx], psi_a[idx], r_b[idx]])

@@ -13,6 +13,11 @@
                                 variables and their defining equalities
 7. :func:`build_constraints`  one Pyomo constraint per support combination
 8. :func:`build_objective`
+9. :func:`eliminate_derivatives_of`  each derivative value that a Pyomo.DAE equation
+                                defines is substituted by that equation's linear form in
+                                the states wherever it is used; the equation and the
+                                value leave the NLP (``transcribe(eliminate=False)``
+                                keeps them)
 
 Discretisation comes before the measures (InfiniteOpt.jl discretises last) because the
 quadrature weights of an integral are those of the discretised grid.
@@ -70,6 +75,9 @@ class Transcription:
     #: id of the kernel measure that is the whole objective and IPOPT's objective itself
     #: (:func:`build_measures`), or None: the objective is then a Pyomo objective
     objective_kernel: int | None = None
+    #: id(derivative value) -> (its Pyomo var, the linear expression in the states that
+    #: replaced it, its deactivated discretisation equation) (:func:`eliminate_derivatives`)
+    eliminated: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)  #: step name -> seconds
     _positions: dict = field(default_factory=dict)  #: InfiniteParameter -> {grid point: exact}
 
@@ -125,6 +133,14 @@ class Transcription:
         v = np.array([np.nan if x.value is None else float(x.value)
                       for x in out.parent_block().inputs.values()])
         out.set_value(float(kernel.value(v)) if np.all(np.isfinite(v)) else None, skip_validation=True)
+
+    def refresh_derivative_values(self):
+        """Set each eliminated derivative value to its expression at the states' current
+        values (after a solve has loaded them), so that results and warm starts read the
+        derivatives the discretisation gives."""
+        for var, expr, _ in self.eliminated.values():
+            val = pyo.value(expr, exception=False)
+            var.set_value(None if val is None else float(val), skip_validation=True)
 
     def objective_value(self):
         """The objective at the Pyomo model's current values (nan where undefined)."""
@@ -238,6 +254,62 @@ def discretise(t: Transcription):
         t.quad[p] = quadrature.weights(exact, elements, opt)
         t.quad_ends[p] = quadrature.end_weights(exact, elements)
         t.elements[p] = list(elements)
+
+
+def eliminate_derivatives_of(t: Transcription):
+    """Take the derivative values out of the NLP: Pyomo.DAE's discretisation equation
+    at a point, dv[i] = (a linear form in the state's values), defines dv[i]; that form
+    replaces dv[i] in every other active constraint and in the objective, and the
+    equation is deactivated, so IPOPT sees neither. The discretised problem is the same;
+    its KKT system loses a row and a column per value (on the paper's case 1, 1305
+    variables and 1232 equations become 729 and 656). A value with bounds, fixed, a
+    grey-box input, or at a point without an equation (the first point of collocation
+    and backward schemes) stays a variable. After a solve,
+    :meth:`Transcription.refresh_derivative_values` gives the values back."""
+    from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxBlock
+    from pyomo.core.expr.visitor import identify_variables, replace_expressions
+    from pyomo.repn import generate_standard_repn
+
+    pm = t.pyomo
+    held = {id(v) for blk in pm.component_data_objects(ExternalGreyBoxBlock, descend_into=True)
+            for v in blk.inputs.values()}
+    sub, discs = {}, set()
+    for dv in t.derivs.values():
+        disc = pm.component(dv.local_name + "_disc_eq")
+        if disc is None:
+            continue
+        for idx in disc:
+            con, var = disc[idx], dv[idx]
+            if (not con.active or not con.equality or var.fixed or var.has_lb() or var.has_ub()
+                    or id(var) in held):
+                continue
+            repn = generate_standard_repn(con.body, compute_values=True)
+            if not repn.is_linear():
+                continue
+            terms = [(v, c) for v, c in zip(repn.linear_vars, repn.linear_coefs)]
+            mine = [c for v, c in terms if v is var]
+            if len(mine) != 1 or mine[0] == 0 or any(id(v) in sub for v, _ in terms):
+                continue
+            rest = [(v, c) for v, c in terms if v is not var]
+            expr = (pyo.value(con.upper) - repn.constant - sum(c * v for v, c in rest)) / mine[0]
+            sub[id(var)] = expr
+            discs.add(id(con))
+            t.eliminated[id(var)] = (var, expr, con)
+    if not sub:
+        return
+    for con in list(pm.component_data_objects(pyo.Constraint, active=True, descend_into=True)):
+        if id(con) in discs or not any(id(v) in sub for v in identify_variables(con.body)):
+            continue
+        body = replace_expressions(con.body, sub, remove_named_expressions=False)
+        if con.equality:
+            con.set_value(body == pyo.value(con.upper))
+        else:
+            con.set_value((con.lower, body, con.upper))
+    for obj in pm.component_data_objects(pyo.Objective, active=True, descend_into=True):
+        if any(id(v) in sub for v in identify_variables(obj.expr)):
+            obj.set_value(replace_expressions(obj.expr, sub, remove_named_expressions=False))
+    for _, _, con in t.eliminated.values():
+        con.deactivate()
 
 
 def scheme_grid(option, bounds=(0.0, 1.0)):
@@ -650,10 +722,10 @@ def _sample_rules(model, samples):
 
 def transcribe(
     model: InfiniteModel, time=None, samples=None, measure_form="auto", warm_start=None,
-    kernel_states="integrated",
+    kernel_states="integrated", eliminate_derivatives=True,
 ) -> Transcription:
     """Build the Pyomo model of ``model`` on the given grid and sample rule
-    (``kernel_states``: see :func:`infmcm.solve.solve`)."""
+    (``kernel_states``, ``eliminate_derivatives``: see :func:`infmcm.solve.solve`)."""
     model.validate()
     if kernel_states not in KERNEL_STATES:
         raise ModelError(f"kernel_states = {kernel_states!r}: choose 'integrated' (kernels form "
@@ -677,6 +749,8 @@ def transcribe(
         ("constraints", lambda: build_constraints(t, writer)),
         ("objective", lambda: build_objective(t, writer)),
     ]
+    if eliminate_derivatives:
+        steps.append(("elimination", lambda: eliminate_derivatives_of(t)))
     for name, step in steps:
         t0 = _time.perf_counter()
         step()

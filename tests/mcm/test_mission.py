@@ -140,6 +140,26 @@ def test_evaluate_straight_track_matches_independent_computation(run, floor, min
     assert 0.6 < ev.risk < 0.99
 
 
+def test_evaluate_threads_give_the_same_numbers(mines):
+    """Chunks evaluated on two threads (replicated rules split in chunks across the
+    replicates) give the one-thread numbers bit for bit; the chunk size only groups the
+    arithmetic; a bad thread count is refused."""
+    pts, w = mines
+    mission = mission_for(RUN_45)
+    track = straight_track(*RUN_45)
+    for kw in ({"rule": FixedSamples(points=pts, weights=w)}, {"n_samples": 512, "seed": 3}):
+        one = mission.evaluate(track, seafloor=paper_seafloor(), simulate=False, chunk=37, threads=1, **kw)
+        two = mission.evaluate(track, seafloor=paper_seafloor(), simulate=False, chunk=37, threads=2, **kw)
+        assert one.risk == two.risk
+        np.testing.assert_array_equal(np.asarray(one.ci95), np.asarray(two.ci95))
+        np.testing.assert_array_equal(one.per_sample.to_numpy(), two.per_sample.to_numpy())
+    a = mission.evaluate(track, rule=FixedSamples(points=pts, weights=w), simulate=False, chunk=37)
+    b = mission.evaluate(track, rule=FixedSamples(points=pts, weights=w), simulate=False)
+    assert a.risk == pytest.approx(b.risk, rel=1e-13)
+    with pytest.raises(ModelError, match="threads"):
+        mission.evaluate(track, n_samples=64, threads=0)
+
+
 def test_evaluate_on_the_paper_floor_depends_on_the_heading(mines):
     pts, w = mines
     flat = SeaFloor.flat()

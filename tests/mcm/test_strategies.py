@@ -331,6 +331,38 @@ def test_a_pass_whose_plan_misses_on_fresh_samples_stops_early(monkeypatch, earl
         mission.solve(early_stop=2)
 
 
+def test_early_checks_go_on_until_a_plan_misses(monkeypatch):
+    """Every accepted plan at early_stop x R or more is validated until one misses: the
+    first validation made to meet R (shifted down by 1), the later ones to miss it
+    (shifted up by 0.3); the pass goes on past the first plan and stops at the next
+    accepted one, whose validation is the pass's own."""
+    import dataclasses
+
+    mission = small_mission()
+    original = SearchMission._validation
+    calls = []
+
+    def shifted(self, track, *a):
+        v = original(self, track, *a)
+        calls.append(track.mission_time_s)
+        d = -1.0 if len(calls) == 1 else 0.3
+        return dataclasses.replace(v, ci95=(v.ci95[0] + d, v.ci95[1] + d))
+
+    monkeypatch.setattr(SearchMission, "_validation", shifted)
+    lines = []
+    r = mission.solve(n_time=8, n_samples=32, progress=False, max_steps=4, measure_form="kernel",
+                      options={"max_iter": 400}, meet="tighten", meet_rounds=1, log=lines.append,
+                      early_stop=0.01)
+    first_pass = lines[:next(i for i, ln in enumerate(lines) if "meet (tighten) round 2" in ln)]
+    stops = [ln for ln in lines if "a meeting round follows, stopping here" in ln]
+    assert len(stops) == 1 and stops[0] in first_pass
+    # two validations in the first pass: the first plan's (met), then the shorter next
+    # accepted plan's (missed), which ends the pass and is its validation
+    assert len(calls) >= 2 and calls[0] > calls[1] == r.rounds[0][1]
+    assert f"T = {calls[1]:.2f} s validated" in stops[0] and r.rounds[0][3] >= 0.3
+    assert calls.count(calls[1]) == 1
+
+
 def test_a_missed_cut_of_an_earlier_plan_is_cut_half_as_far(monkeypatch):
     """A pass that starts from an earlier plan cut where its risk reaches the target,
     and whose re-optimisation of that cut misses R (made so), cuts the same plan half as

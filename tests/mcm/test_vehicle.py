@@ -143,3 +143,89 @@ def test_bad_fields_raise_model_error_naming_the_field(field, value):
 def test_good_edge_values_are_accepted():
     v = NomotoVehicle(x0=-3, y0=0, heading0=-math.pi, turn_rate0=-0.1, turn_rate_max_deg_s=None)
     assert v.x0 == -3 and v.turn_rate0 == -0.1
+
+
+# ---------------------------------------------------------------- simulate_held
+def test_held_rudder_matches_the_closed_form_and_the_step():
+    """A constant rudder after a start at r0 != K u: the closed form (r, psi) to rounding
+    and the position to the adaptive quadrature of its heading; a step at 2 s as the
+    callable version follows it."""
+    v = NomotoVehicle(K=2.0, T=1.5, turn_rate0=0.2, heading0=-1.0, x0=3.0, y0=-2.0)
+    u = -0.05
+    t = np.linspace(0.0, 10.0, 41)
+    x, y, psi, r = v.simulate_held(t, np.array([0.0, 10.0]), np.array([u, u]), "right", UNIT)
+    psi_ref, r_ref = closed_form(v, u, t)
+    np.testing.assert_allclose(r, r_ref, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(psi, psi_ref, rtol=0, atol=1e-13)
+    V = v.speed(UNIT)
+    for k in range(0, len(t), 8):
+        xs = v.x0 + quad(lambda s: V * math.cos(closed_form(v, u, s)[0]), 0.0, t[k], limit=200)[0]
+        ys = v.y0 + quad(lambda s: V * math.sin(closed_form(v, u, s)[0]), 0.0, t[k], limit=200)[0]
+        assert x[k] == pytest.approx(xs, abs=1e-12)
+        assert y[k] == pytest.approx(ys, abs=1e-12)
+    # 'right': u_k on (t_k-1, t_k]: knots at 0, 2, 5 with rudders 0, 0, 0.1 step at 2 s
+    w = NomotoVehicle()
+    t = np.linspace(0.0, 5.0, 501)
+    _, _, _, r = w.simulate_held(t, np.array([0.0, 2.0, 5.0]), np.array([0.0, 0.0, 0.1]), "right", UNIT)
+    after = t >= 2.0
+    np.testing.assert_allclose(r[~after], 0.0, atol=1e-15)
+    np.testing.assert_allclose(r[after], w.K * 0.1 * (1.0 - np.exp(-(t[after] - 2.0) / w.T)), atol=1e-13)
+
+
+def piecewise_reference(v, t, kt, rudder, jumps):
+    """DOP853 at tight tolerances restarted at every knot (the rudder is smooth between
+    knots), the states at t; ``jumps``: the rudder jumps at the knots, and a piece reads
+    its own value at its start."""
+    from scipy.integrate import solve_ivp
+
+    V = v.speed(UNIT)
+    edges = np.union1d(kt[(kt > t[0]) & (kt < t[-1])], [t[0], t[-1]])
+    s0 = [v.x0, v.y0, v.heading0, v.turn_rate0]
+    out = np.empty((4, t.size))
+    out[:, 0] = s0
+    for a, b in zip(edges[:-1], edges[1:]):
+        mid = 0.5 * (a + b)
+        sel = np.nonzero((t > a) & (t <= b))[0]
+
+        def f(s, z):
+            u = rudder(mid) if jumps and np.isclose(s, a) else rudder(s)
+            return [V * math.cos(z[2]), V * math.sin(z[2]), z[3], (v.K * u - z[3]) / v.T]
+
+        sol = solve_ivp(f, (a, b), s0, t_eval=np.append(t[sel], b) if sel.size == 0 or t[sel[-1]] != b
+                        else t[sel], rtol=1e-12, atol=1e-13, method="DOP853")
+        out[:, sel] = sol.y[:, : sel.size]
+        s0 = sol.y[:, -1]
+    return out
+
+
+@pytest.mark.parametrize("hold", ["right", "linear"])
+def test_held_rudder_agrees_with_the_adaptive_integration(hold):
+    """A rudder that changes at 120 knots over 600 s (not on the output grid): the
+    closed-form pieces agree with DOP853 at tight tolerances restarted at each knot,
+    for both holds."""
+    v = NomotoVehicle(x0=14.5, y0=15.0, heading0=0.3)
+    rng = np.random.default_rng(4)
+    kt = np.sort(np.concatenate(([0.0, 600.0], rng.uniform(0.0, 600.0, 118))))
+    ku = rng.uniform(-0.4, 0.4, kt.size) * v.rudder_max
+    t = np.linspace(0.0, 600.0, 157)
+    if hold == "right":
+        def rudder(s):
+            return ku[min(int(np.searchsorted(kt, s, side="left")), kt.size - 1)]
+    else:
+        def rudder(s):
+            return float(np.interp(s, kt, ku))
+    ref = piecewise_reference(v, t, kt, rudder, jumps=hold == "right")
+    got = v.simulate_held(t, kt, ku, hold, UNIT)
+    # positions in length units of 100 m: agreement to a micrometre and better
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-8)
+
+
+def test_held_rudder_checks_its_input():
+    v = NomotoVehicle()
+    t = np.linspace(0.0, 10.0, 5)
+    with pytest.raises(ModelError, match="hold"):
+        v.simulate_held(t, [0.0, 10.0], [0.0, 0.0], "left", UNIT)
+    with pytest.raises(ModelError, match="knot"):
+        v.simulate_held(t, [0.0, 10.0], [0.0, float("nan")], "right", UNIT)
+    with pytest.raises(ModelError, match="increase"):
+        v.simulate_held(t[::-1], [0.0, 10.0], [0.0, 0.0], "right", UNIT)
