@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
         [--element-s 40] [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs]
+        [--keep-derivatives]
 
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
 solve's mission time (``SearchMission.initial_mission_time``) on the default time grid
@@ -21,6 +22,9 @@ CPU seconds of the whole process: where the kernel runs on numba's threads they 
 each thread, so the wall-clock seconds per iteration are printed too. Then it times the
 kernel's own ``evaluate`` (value, gradient, structured Hessian) at the start point.
 ``--kernel-states``: the solve's ``kernel_states`` (default 'integrated').
+``--keep-derivatives``: the solve's ``eliminate_derivatives=False`` (the derivative
+values IPOPT variables with their discretisation equations, the form before
+2026-12-18; the problem size printed shows the difference).
 The solve runs with ``blas_threads=1`` (the default: one BLAS thread whatever the
 environment); ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`` set it for the kernel's
 timing after the solve too (and for the solves before 2026-12-17). Not part of the
@@ -50,7 +54,8 @@ SIZES = ["Total number of variables", "Total number of equality constraints",
          "Number of nonzeros in Lagrangian Hessian"]
 
 
-def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", kernel_states="integrated"):
+def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", kernel_states="integrated",
+        keep_derivatives=False):
     import paper_sand_ripples as paper
 
     from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
@@ -62,7 +67,7 @@ def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", ker
     grid = default_grid(tf, element_s)
     samples = Sobol(n_samples, seed=0)
     res = model.solve(time=grid, samples=samples, measure_form="kernel", kernel_states=kernel_states,
-                      progress=False, check=False, tee=True,
+                      eliminate_derivatives=not keep_derivatives, progress=False, check=False, tee=True,
                       options={**IPOPT_OPTIONS, "max_iter": iterations,
                                "print_timing_statistics": "yes", "print_level": 5})
     wall = 1e3 * res.seconds["ipopt_iterations"] / max(1, res.iterations)
@@ -95,6 +100,8 @@ def main(argv=None):
                     help="the exposure integral's nodes (SearchMission(exposure_nodes=...))")
     ap.add_argument("--kernel-states", choices=("integrated", "inputs"), default="integrated",
                     help="the solve's kernel_states (inputs: x, y, psi all kernel inputs)")
+    ap.add_argument("--keep-derivatives", action="store_true",
+                    help="keep the derivative values as IPOPT variables (eliminate_derivatives=False)")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:
@@ -105,12 +112,12 @@ def main(argv=None):
         args.element_s = ELEMENT_S
     if args.one:
         one(args.vehicles, args.n_samples, args.iterations, args.element_s, args.exposure_nodes,
-            args.kernel_states)
+            args.kernel_states, args.keep_derivatives)
         return 0
     cmd = [sys.executable, os.path.abspath(__file__), "--one", "--vehicles", str(args.vehicles),
            "--n-samples", str(args.n_samples), "--iterations", str(args.iterations),
            "--element-s", repr(args.element_s), "--exposure-nodes", args.exposure_nodes,
-           "--kernel-states", args.kernel_states]
+           "--kernel-states", args.kernel_states] + (["--keep-derivatives"] if args.keep_derivatives else [])
     proc = subprocess.run(cmd, capture_output=True, text=True)
     text = proc.stdout
     got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+) wall_ms=([\d.]+) "
@@ -121,7 +128,8 @@ def main(argv=None):
     its = int(got.group(1))
     print(f"case 1, {args.vehicles} vehicle(s), fixed time {got.group(2)} s from the spiral, "
           f"elements of at most {args.element_s:g} s, exposure on the {args.exposure_nodes!r} nodes, "
-          f"{args.n_samples} Sobol' samples, kernel_states {args.kernel_states!r}: {got.group(4)} after "
+          f"{args.n_samples} Sobol' samples, kernel_states {args.kernel_states!r}, derivative values "
+          f"{'kept' if args.keep_derivatives else 'eliminated'}: {got.group(4)} after "
           f"{its} IPOPT iterations, risk {got.group(5)}, {got.group(3)} ms an iteration (wall clock), "
           f"IPOPT's set-up (PyNumero's model, before the first iteration) {got.group(6)} s")
     for name in SIZES:

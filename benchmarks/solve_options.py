@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,inputs,monotone,capped,tol1pct,early,early70,dvars,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
+        [--sets default,inputs,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
         collocated,start100,start090] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
@@ -27,9 +27,9 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   10 % on fresh samples stops the pass, and the next meeting round starts at once;
   before 2026-12-18 only the first such plan was validated);
 - ``early70``: ``early_stop`` 0.7;
-- ``dvars``, ``dvars70``: ``eliminate_derivatives`` False (the derivative values IPOPT
-  variables with their discretisation equations, the form before 2026-12-18), alone and
-  with ``early_stop`` 0.7;
+- ``dvars``, ``dvars85``, ``dvars70``: ``eliminate_derivatives`` False (the derivative
+  values IPOPT variables with their discretisation equations, the form before
+  2026-12-18), alone and with ``early_stop`` 0.85 and 0.7;
 - ``push``: ``warm_options`` = bound pushes of 1e-8 for the solves that start from a
   plan (IPOPT's default 1e-2 moves the start into the interior; see
   ``benchmarks/warm_restart.py``);
@@ -95,6 +95,7 @@ SETS = {
     "early": {"early_stop": 0.85},
     "early70": {"early_stop": 0.7},
     "dvars": {"eliminate_derivatives": False},
+    "dvars85": {"eliminate_derivatives": False, "early_stop": 0.85},
     "dvars70": {"eliminate_derivatives": False, "early_stop": 0.7},
     "push": {"warm_options": {"bound_push": 1e-8, "bound_frac": 1e-8}},
     "theta1": {"warm_options": {"theta_max_fact": 1.0}},

@@ -284,6 +284,24 @@ def test_warm_options_reach_the_solves_that_start_from_a_plan():
         mission.solve(warm_options=["mu_init", 1e-4])
 
 
+def shift_validations(monkeypatch, shift):
+    """Make the k-th validation's 95 % interval shift(k) higher; returns the list of the
+    validated plans' mission times, in call order."""
+    import dataclasses
+
+    original = SearchMission._validation
+    calls = []
+
+    def shifted(self, track, *a):
+        v = original(self, track, *a)
+        d = shift(len(calls))
+        calls.append(track.mission_time_s)
+        return dataclasses.replace(v, ci95=(v.ci95[0] + d, v.ci95[1] + d))
+
+    monkeypatch.setattr(SearchMission, "_validation", shifted)
+    return calls
+
+
 @pytest.mark.parametrize("early_stop", [0.01, None])
 def test_a_pass_whose_plan_misses_on_fresh_samples_stops_early(monkeypatch, early_stop):
     """With a meeting round to come, the first accepted plan of a pass (in-sample risk at
@@ -291,18 +309,8 @@ def test_a_pass_whose_plan_misses_on_fresh_samples_stops_early(monkeypatch, earl
     validation is shifted up by 0.3) ends the pass at that plan, and that validation is
     the pass's own (no second evaluation of the same plan). Without early_stop the pass
     shortens on."""
-    import dataclasses
-
     mission = small_mission()
-    original = SearchMission._validation
-    calls = []
-
-    def shifted(self, track, *a):
-        v = original(self, track, *a)
-        calls.append(track.mission_time_s)
-        return dataclasses.replace(v, ci95=(v.ci95[0] + 0.3, v.ci95[1] + 0.3))
-
-    monkeypatch.setattr(SearchMission, "_validation", shifted)
+    calls = shift_validations(monkeypatch, lambda k: 0.3)
     lines = []
     r = mission.solve(n_time=8, n_samples=32, progress=False, max_steps=4, measure_form="kernel",
                       options={"max_iter": 400}, meet="tighten", meet_rounds=1, log=lines.append,
@@ -336,19 +344,8 @@ def test_early_checks_go_on_until_a_plan_misses(monkeypatch):
     first validation made to meet R (shifted down by 1), the later ones to miss it
     (shifted up by 0.3); the pass goes on past the first plan and stops at the next
     accepted one, whose validation is the pass's own."""
-    import dataclasses
-
     mission = small_mission()
-    original = SearchMission._validation
-    calls = []
-
-    def shifted(self, track, *a):
-        v = original(self, track, *a)
-        calls.append(track.mission_time_s)
-        d = -1.0 if len(calls) == 1 else 0.3
-        return dataclasses.replace(v, ci95=(v.ci95[0] + d, v.ci95[1] + d))
-
-    monkeypatch.setattr(SearchMission, "_validation", shifted)
+    calls = shift_validations(monkeypatch, lambda k: -1.0 if k == 0 else 0.3)
     lines = []
     r = mission.solve(n_time=8, n_samples=32, progress=False, max_steps=4, measure_form="kernel",
                       options={"max_iter": 400}, meet="tighten", meet_rounds=1, log=lines.append,

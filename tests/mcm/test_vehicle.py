@@ -29,6 +29,15 @@ def closed_form(v: NomotoVehicle, u: float, t):
     return psi, r
 
 
+def quad_position(v: NomotoVehicle, u: float, t_end: float):
+    """(x, y) at t_end for a constant rudder u: adaptive quadrature of V (cos psi, sin psi)
+    along the closed-form heading."""
+    V = v.speed(UNIT)
+    xs = v.x0 + quad(lambda s: V * math.cos(closed_form(v, u, s)[0]), 0.0, t_end, limit=200)[0]
+    ys = v.y0 + quad(lambda s: V * math.sin(closed_form(v, u, s)[0]), 0.0, t_end, limit=200)[0]
+    return xs, ys
+
+
 def test_constant_rudder_turn_rate_approaches_K_u_with_time_constant_T():
     v = NomotoVehicle(x0=3.0, y0=-2.0, heading0=0.4)  # K = 5 1/s, T = 0.5 s, r0 = 0
     u = math.radians(10.0)
@@ -44,12 +53,8 @@ def test_constant_rudder_turn_rate_approaches_K_u_with_time_constant_T():
     assert r[k_T] == pytest.approx(v.K * u * (1.0 - math.exp(-1.0)), rel=1e-7)
     assert r[-1] == pytest.approx(v.K * u, rel=1e-5)
     # position: the integral of V (cos psi, sin psi) along the closed-form heading
-    V = v.speed(UNIT)
     for k in range(0, len(t), 40):
-        xs = v.x0 + quad(lambda s: V * math.cos(closed_form(v, u, s)[0]), 0.0, t[k], limit=200)[0]
-        ys = v.y0 + quad(lambda s: V * math.sin(closed_form(v, u, s)[0]), 0.0, t[k], limit=200)[0]
-        assert x[k] == pytest.approx(xs, abs=1e-9)
-        assert y[k] == pytest.approx(ys, abs=1e-9)
+        assert (x[k], y[k]) == pytest.approx(quad_position(v, u, t[k]), abs=1e-9)
 
 
 def test_initial_turn_rate_decays_to_the_rudders_rate():
@@ -157,12 +162,8 @@ def test_held_rudder_matches_the_closed_form_and_the_step():
     psi_ref, r_ref = closed_form(v, u, t)
     np.testing.assert_allclose(r, r_ref, rtol=0, atol=1e-14)
     np.testing.assert_allclose(psi, psi_ref, rtol=0, atol=1e-13)
-    V = v.speed(UNIT)
     for k in range(0, len(t), 8):
-        xs = v.x0 + quad(lambda s: V * math.cos(closed_form(v, u, s)[0]), 0.0, t[k], limit=200)[0]
-        ys = v.y0 + quad(lambda s: V * math.sin(closed_form(v, u, s)[0]), 0.0, t[k], limit=200)[0]
-        assert x[k] == pytest.approx(xs, abs=1e-12)
-        assert y[k] == pytest.approx(ys, abs=1e-12)
+        assert (x[k], y[k]) == pytest.approx(quad_position(v, u, t[k]), abs=1e-12)
     # 'right': u_k on (t_k-1, t_k]: knots at 0, 2, 5 with rudders 0, 0, 0.1 step at 2 s
     w = NomotoVehicle()
     t = np.linspace(0.0, 5.0, 501)

@@ -109,21 +109,3 @@ def test_derivative_values_are_given_back_after_the_solve():
     v = np.asarray(res.value(m.v))
     defined = np.arange(len(dx)) > 0  # Radau: no equation at the first point
     np.testing.assert_allclose(dx[defined], 2.0 * v[defined], atol=1e-7)
-
-
-def test_a_condition_on_a_derivative_point_uses_the_substituted_form():
-    """deriv(x)(1) == 0.25 (a point with an equation): with elimination the condition is
-    on the states' linear form and still holds."""
-    m = im.InfiniteModel("deriv-conditions")
-    m.t = im.InfiniteParameter(im.Interval(0, 1))
-    m.x = im.InfiniteVar(m.t)
-    m.v = im.InfiniteVar(m.t, bounds=(-1, 1))
-    m.ode = im.Constraint(im.deriv(m.x, m.t) == m.v)
-    m.obj = im.Objective(m.x(1))
-    m.x0 = im.Constraint(m.x(0) == 0)
-    m.c = im.Constraint(im.deriv(m.x, m.t)(1) == 0.25)
-    tr = transcribe(m, time=im.FiniteDifference(4))
-    assert tr.eliminated
-    res = m.solve(time=im.FiniteDifference(4), progress=False)
-    assert res.value(m.v)[-1] == pytest.approx(0.25, abs=1e-7)
-    assert np.asarray(res.value(im.deriv(m.x, m.t)))[-1] == pytest.approx(0.25, abs=1e-7)

@@ -289,8 +289,12 @@ def test_condition_on_defined_derivative_point_is_kept():
     m = _ode_model()
     m.x0 = im.Constraint(m.x(0) == 0)
     m.c = im.Constraint(im.deriv(m.x, m.t)(1) == 0.25)
+    # the derivative values are substituted out (the condition is then on the states'
+    # linear form) and given back after the solve
+    assert transcribe(m, time=im.FiniteDifference(4)).eliminated
     res = m.solve(time=im.FiniteDifference(4), progress=False)
     assert res.value(m.v)[-1] == pytest.approx(0.25, abs=1e-7)
+    assert np.asarray(res.value(im.deriv(m.x, m.t)))[-1] == pytest.approx(0.25, abs=1e-7)
 
 
 def test_second_order_derivative_with_collocation_is_an_error():
