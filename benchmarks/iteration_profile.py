@@ -72,8 +72,9 @@ def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", ker
                                "print_timing_statistics": "yes", "print_level": 5})
     wall = 1e3 * res.seconds["ipopt_iterations"] / max(1, res.iterations)
     print(f"PROFILE_RESULT iterations={res.iterations} mission_time_s={tf:.2f} wall_ms={wall:.1f} "
-          f"status={res.ipopt_status} risk={res.objective:.6f} setup_s={res.seconds['ipopt_setup']:.2f}",
-          flush=True)
+          f"status={res.ipopt_status} risk={res.objective:.6f} setup_s={res.seconds['ipopt_setup']:.2f} "
+          f"transcribe_s={res.seconds['transcribe']:.3f} "
+          f"elimination_s={res.seconds.get('transcribe.elimination', 0.0):.3f}", flush=True)
     # the kernel alone at the start values
     from infmcm.transcribe.pyomo_model import transcribe
 
@@ -121,7 +122,8 @@ def main(argv=None):
     proc = subprocess.run(cmd, capture_output=True, text=True)
     text = proc.stdout
     got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+) wall_ms=([\d.]+) "
-                    r"status=(\S+) risk=([\d.eE+-]+) setup_s=([\d.]+)", text)
+                    r"status=(\S+) risk=([\d.eE+-]+) setup_s=([\d.]+) transcribe_s=([\d.]+) "
+                    r"elimination_s=([\d.]+)", text)
     if proc.returncode != 0 or got is None:
         sys.stderr.write(text[-3000:] + proc.stderr[-3000:])
         raise SystemExit(f"the profiled solve failed (exit {proc.returncode})")
@@ -131,7 +133,8 @@ def main(argv=None):
           f"{args.n_samples} Sobol' samples, kernel_states {args.kernel_states!r}, derivative values "
           f"{'kept' if args.keep_derivatives else 'eliminated'}: {got.group(4)} after "
           f"{its} IPOPT iterations, risk {got.group(5)}, {got.group(3)} ms an iteration (wall clock), "
-          f"IPOPT's set-up (PyNumero's model, before the first iteration) {got.group(6)} s")
+          f"IPOPT's set-up (PyNumero's model, before the first iteration) {got.group(6)} s, the "
+          f"transcription {got.group(7)} s (of which the derivatives' elimination {got.group(8)} s)")
     for name in SIZES:
         m = re.search(re.escape(name) + r"\.*:\s+(\d+)", text)
         print(f"  {name}: {m.group(1) if m else '?'}")

@@ -544,8 +544,9 @@ class SearchMission:
         shortening plans that the next round's lower target would lengthen again; while
         they meet R, the pass goes on. The validation of the plan it stops at is the
         pass's own, so only the checks of plans that met R cost an evaluation each
-        (before 2026-12-18 only the first such plan was checked). None (default): every pass runs to the end
-        (``benchmarks/solve_options.py --sets default,early`` compares them).
+        (before 2026-12-18 only the first such plan was checked). None (default): every
+        pass runs to the end (``benchmarks/solve_options.py --sets default,early``
+        compares them).
         """
         if start_time_s is not None and not (isinstance(start_time_s, (int, float))
                                              and self.tf_bounds[0] <= start_time_s <= self.tf_bounds[1]):

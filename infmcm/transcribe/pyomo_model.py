@@ -16,7 +16,7 @@
 9. :func:`eliminate_derivatives_of`  each derivative value that a Pyomo.DAE equation
                                 defines is substituted by that equation's linear form in
                                 the states wherever it is used; the equation and the
-                                value leave the NLP (``transcribe(eliminate=False)``
+                                value leave the NLP (``transcribe(eliminate_derivatives=False)``
                                 keeps them)
 
 Discretisation comes before the measures (InfiniteOpt.jl discretises last) because the
@@ -76,7 +76,7 @@ class Transcription:
     #: (:func:`build_measures`), or None: the objective is then a Pyomo objective
     objective_kernel: int | None = None
     #: id(derivative value) -> (its Pyomo var, the linear expression in the states that
-    #: replaced it, its deactivated discretisation equation) (:func:`eliminate_derivatives`)
+    #: replaced it, its deactivated discretisation equation) (:func:`eliminate_derivatives_of`)
     eliminated: dict = field(default_factory=dict)
     seconds: dict = field(default_factory=dict)  #: step name -> seconds
     _positions: dict = field(default_factory=dict)  #: InfiniteParameter -> {grid point: exact}
