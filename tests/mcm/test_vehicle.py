@@ -175,26 +175,26 @@ def test_held_rudder_matches_the_closed_form_and_the_step():
 
 def piecewise_reference(v, t, kt, rudder, jumps):
     """DOP853 at tight tolerances restarted at every knot (the rudder is smooth between
-    knots), the states at t; ``jumps``: the rudder jumps at the knots, and a piece reads
-    its own value at its start."""
+    knots), the states at t; ``jumps``: the rudder is constant between knots and jumps
+    at them, so each piece reads its value at its midpoint."""
     from scipy.integrate import solve_ivp
 
     V = v.speed(UNIT)
     edges = np.union1d(kt[(kt > t[0]) & (kt < t[-1])], [t[0], t[-1]])
-    s0 = [v.x0, v.y0, v.heading0, v.turn_rate0]
+    s0 = np.array([v.x0, v.y0, v.heading0, v.turn_rate0])
     out = np.empty((4, t.size))
     out[:, 0] = s0
     for a, b in zip(edges[:-1], edges[1:]):
-        mid = 0.5 * (a + b)
-        sel = np.nonzero((t > a) & (t <= b))[0]
+        held = rudder(0.5 * (a + b))
 
         def f(s, z):
-            u = rudder(mid) if jumps and np.isclose(s, a) else rudder(s)
+            u = held if jumps else rudder(s)
             return [V * math.cos(z[2]), V * math.sin(z[2]), z[3], (v.K * u - z[3]) / v.T]
 
-        sol = solve_ivp(f, (a, b), s0, t_eval=np.append(t[sel], b) if sel.size == 0 or t[sel[-1]] != b
-                        else t[sel], rtol=1e-12, atol=1e-13, method="DOP853")
-        out[:, sel] = sol.y[:, : sel.size]
+        sol = solve_ivp(f, (a, b), s0, rtol=1e-12, atol=1e-13, method="DOP853", dense_output=True)
+        sel = np.nonzero((t > a) & (t <= b))[0]
+        if sel.size:
+            out[:, sel] = sol.sol(t[sel])
         s0 = sol.y[:, -1]
     return out
 
