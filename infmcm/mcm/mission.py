@@ -89,20 +89,17 @@ class Track:
 
     def rudder_at(self, v: int, times_s) -> np.ndarray:
         """Vehicle v's rudder at ``times_s`` as :meth:`rudder` reads it, vectorised."""
-        t, u = self.rudder_knots(v)
-        s = np.asarray(times_s, dtype=float)
-        if self.rudder_hold == "right":
-            return u[np.minimum(np.searchsorted(t, s, side="left"), len(t) - 1)]
-        return np.interp(s, t, u)
+        return self.rudder(v)(np.asarray(times_s, dtype=float))
 
     def rudder(self, v: int):
+        """Vehicle v's rudder as a function of seconds (a float, or an array of them)
+        under ``rudder_hold``: 'right', u_k on (t_k-1, t_k] (the first value before the
+        first point, the last after the last); 'linear', interpolated."""
         t, u = self.rudder_knots(v)
         if self.rudder_hold == "right":
-            def f(s):
-                k = min(int(np.searchsorted(t, s, side="left")), len(t) - 1)
-                return u[k]
-            return f
-        return lambda s: float(np.interp(s, t, u))
+            last = len(t) - 1
+            return lambda s: u[np.minimum(np.searchsorted(t, s, side="left"), last)]
+        return lambda s: np.interp(s, t, u)
 
     def truncated(self, end_s: float) -> "Track":
         """The first ``end_s`` seconds of this track (states interpolated at the cut;
@@ -118,8 +115,7 @@ class Track:
         for k, st in enumerate(self.states):
             out = {key: np.interp(times, t, np.asarray(st[key], dtype=float))
                    for key in ("x", "y", "psi", "r")}
-            hold = self.rudder(k)
-            out["u"] = np.array([hold(s) for s in times])
+            out["u"] = self.rudder_at(k, times)
             states.append(out)
         return Track(times, states, end_s, rudder_hold="linear")
 

@@ -273,7 +273,7 @@ def eliminate_derivatives_of(t: Transcription):
     pm = t.pyomo
     held = {id(v) for blk in pm.component_data_objects(ExternalGreyBoxBlock, descend_into=True)
             for v in blk.inputs.values()}
-    sub, discs = {}, set()
+    sub = {}
     for dv in t.derivs.values():
         disc = pm.component(dv.local_name + "_disc_eq")
         if disc is None:
@@ -293,10 +293,10 @@ def eliminate_derivatives_of(t: Transcription):
             rest = [(v, c) for v, c in terms if v is not var]
             expr = (pyo.value(con.upper) - repn.constant - sum(c * v for v, c in rest)) / mine[0]
             sub[id(var)] = expr
-            discs.add(id(con))
             t.eliminated[id(var)] = (var, expr, con)
     if not sub:
         return
+    discs = {id(con) for _, _, con in t.eliminated.values()}
     for con in list(pm.component_data_objects(pyo.Constraint, active=True, descend_into=True)):
         if id(con) in discs or not any(id(v) in sub for v in identify_variables(con.body)):
             continue
