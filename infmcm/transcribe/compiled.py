@@ -10,7 +10,11 @@ gradient and Hessian entry that is structurally zero (the node does not depend o
 seed, or not on that pair) is simply never computed. Shared subexpressions (the tree is
 a DAG, nodes shared by identity) are written once. Work is hoisted out of the loops by
 what it depends on: data and theta before both loops, z and tau per time point, w per
-sample (stored once per sample and reused for every time point).
+sample (stored once per sample and reused for every time point). In the (time, sample)
+loop each library call (exp, log10, erfc, atan2, ...) gets a loop over the samples of
+its own, and the derivative arithmetic, which then holds no call, is left to LLVM to
+vectorise (:func:`_staged`; the same results to the bit; ``benchmarks/kernel_fill.py``
+times both forms: on the paper's case 1, 144 x 512, 4.02 against 7.02 ms a fill).
 
 The source goes to ``$PYOMO_CONFIG_DIR/lib/infmcm/kernels/<sha>.py`` (the same root as
 :mod:`infmcm.native`; ``INFMCM_KERNEL_CACHE`` overrides the folder), named by the
@@ -39,6 +43,7 @@ import hashlib
 import importlib.util
 import math
 import os
+import re
 import sys
 import tempfile
 import time
@@ -369,14 +374,60 @@ class _Writer:
         return recs[id(root)]
 
 
-def generate(body, leaf, Kz, K, parallel=False):
+#: A written line that calls a library function LLVM cannot vectorise (sqrt, an
+#: instruction, can be).
+_CALL = re.compile(r"\bmath\.(?!sqrt\b)\w+\(|\b_sigmoid\(")
+_NAME = re.compile(r"\b[vtagbh]\d+\b")
+
+
+def _staged(lines, loads):
+    """Split the lines of the (time, sample) loop at its library calls: ([stages], inner).
+
+    A call (exp, log10, erfc, atan2, ...) in the one long loop keeps LLVM from
+    vectorising any of it and spills its many live values around every call. Each
+    call's line therefore gets its own loop over the samples (a stage): the value lines
+    it needs, recomputed from the sample loads and the results of the earlier calls,
+    then the line itself, its result stored in C[c, j]. The inner loop is the original
+    with every call line read back from C: no call is left in it. Every line is the
+    same text with the same operands, so the results are the same to the bit.
+    ``loads``: {name: its load line} of the names the loop reads per sample."""
+    names = [ln.split(" = ", 1)[0] for ln in lines]
+    at = {nm: k for k, nm in enumerate(names)}
+    calls = [k for k, ln in enumerate(lines) if _CALL.search(ln.split(" = ", 1)[1])]
+    if not calls:
+        return [], list(lines)
+    slot = {k: c for c, k in enumerate(calls)}
+    stages = []
+    for c, k in enumerate(calls):
+        need, todo = set(), [k]
+        while todo:  # the lines the call's line depends on, back to loads and earlier calls
+            m = todo.pop()
+            if m in need:
+                continue
+            need.add(m)
+            if m != k and m in slot:
+                continue  # an earlier call: read from C
+            todo += [at[nm] for nm in _NAME.findall(lines[m].split(" = ", 1)[1]) if nm in at]
+        used = {nm for m in need for nm in _NAME.findall(lines[m].split(" = ", 1)[1])}
+        stage = [ln for nm, ln in loads.items() if nm in used]
+        for m in sorted(need):
+            stage.append(f"{names[m]} = C[{slot[m]}, j]" if m != k and m in slot else lines[m])
+        stage.append(f"C[{c}, j] = {names[k]}")
+        stages.append(stage)
+    inner = [f"{names[k]} = C[{slot[k]}, j]" if k in slot else ln for k, ln in enumerate(lines)]
+    return stages, inner
+
+
+def generate(body, leaf, Kz, K, parallel=False, stage_calls=True):
     """(source, parameters) of the drivers for the integrand ``body``.
 
     ``leaf(n)`` classifies the kernel's leaves: ("z", k), ("theta", k), ("param", p),
     ("tau", None), ("w", column), or None for an inner node. Raises :class:`Unsupported`
     naming the first node it has no rule for. ``parallel``: the loop over the time points
     runs on numba's threads (``prange``; each time point writes its own rows, so the
-    results are the same to the bit as the serial loop's)."""
+    results are the same to the bit as the serial loop's). ``stage_calls``: the library
+    calls of the (time, sample) loop in loops of their own (:func:`_staged`; the same
+    results to the bit); False writes the one loop with the calls inside."""
     full = _Writer(leaf, Kz, seeds=True)
     root = full.walk(body)
     plain = _Writer(leaf, Kz, seeds=False)
@@ -410,9 +461,16 @@ def generate(body, leaf, Kz, K, parallel=False):
         body.append("        pass")
         body.append(f"    for i in {'prange' if parallel else 'range'}(N):")
         body += ["        " + ln for ln in L[1]]
+        loads = {nm: f"{nm} = J[{p}, j]" for p, nm in enumerate(jnames)}
+        stages, inner = _staged(L[3], loads) if stage_calls else ([], L[3])
+        if stages:
+            body.append(f"        C = np.empty(({len(stages)}, M))")
+        for stage in stages:
+            body.append("        for j in range(M):")
+            body += ["            " + ln for ln in stage]
         body.append("        for j in range(M):")
-        body += [f"            {nm} = J[{p}, j]" for p, nm in enumerate(jnames)]
-        body += ["            " + ln for ln in L[3]]
+        body += ["            " + ln for ln in loads.values()]
+        body += ["            " + ln for ln in inner]
         body += ["            " + s for s in stores]
         return body
 

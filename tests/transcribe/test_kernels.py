@@ -236,13 +236,63 @@ def test_numba_backend_reads_parameters_at_evaluation_time():
 def test_shared_subexpressions_are_written_once():
     _, measure = every_function_model()
     kern = _direct_kernel(measure, "numpy")
-    source, params = compiled.generate(kern.integ.body, kern._leaf_kind, kern.Kz, kern.Kz + 1)
+    source, params = compiled.generate(kern.integ.body, kern._leaf_kind, kern.Kz, kern.Kz + 1,
+                                       stage_calls=False)
     fill = source.split("def fill(")[1].split("def values(")[0]
     values = source.split("def values(")[1]
     # sqrt(1 + s) appears twice in the tree, once in the source of each driver
     assert fill.count("math.sqrt(") == 1 and values.count("math.sqrt(") == 1
     assert [p.value for p in params] == [1.7]  # the Parameter is an input, not a literal
     assert "1.7" not in source
+    # staged: once in the derivative loop, and again only in the stages that need it
+    staged, _ = compiled.generate(kern.integ.body, kern._leaf_kind, kern.Kz, kern.Kz + 1)
+    inner = staged.split("def fill(")[1].split("def values(")[0].split("for j in range(M):")[-1]
+    assert inner.count("math.sqrt(") == 1
+
+
+def _calls(text):
+    """The library calls in ``text`` (sqrt, an instruction, left out)."""
+    return len(compiled._CALL.findall(text))
+
+
+@needs_numba
+@pytest.mark.parametrize("parallel", [False, True])
+def test_staged_library_calls_give_the_one_loop_results_to_the_bit(parallel):
+    """Each library call of the (time, sample) loop in a loop of its own, the derivative
+    loop without any: the same values, gradients and Hessians, bit for bit, as the one
+    loop with the calls inside; and the source has that shape."""
+    _, measure = every_function_model()
+    kern = _direct_kernel(measure, "numpy")
+    mods, loops = [], []
+    for staged in (True, False):
+        source, params = compiled.generate(kern.integ.body, kern._leaf_kind, kern.Kz, kern.Kz + 1,
+                                           parallel=parallel, stage_calls=staged)
+        fill = source.split("def fill(")[1].split("def values(")[0]
+        loops.append(fill.split("        for j in range(M):"))  # the loops inside the time loop
+        mods.append(compiled.load(source)[0])
+    staged, one = loops
+    calls = _calls(one[-1])
+    assert len(one) == 2 and calls >= 3  # exp, atan2, erf, ... at (time, sample) level
+    assert len(staged) == calls + 2 and _calls(staged[-1]) == 0  # no call in the derivative loop
+    assert all(_calls(stage) == 1 for stage in staged[1:-1])  # one call a stage
+    rng = np.random.default_rng(4)
+    N, M = 9, 37
+    Z = np.ascontiguousarray(0.3 + 0.4 * rng.standard_normal((N, kern.Kz)))
+    TH = np.array([0.4 + 0.1 * rng.standard_normal()])
+    PRM = np.array([p.value for p in params], dtype=float)
+    T = np.sort(rng.uniform(0, 1, N))
+    W = np.ascontiguousarray(np.column_stack([rng.uniform(0.5, 1.5, M), rng.uniform(-1, 1, M)]))
+    outs = []
+    for mod in mods:
+        jets = (np.empty((N, M)), np.empty((len(mod.GKEYS), N, M)), np.empty((len(mod.HPAIRS), N, M)))
+        mod.fill(Z, TH, PRM, T, W, *jets)
+        vals = np.empty((N, M))
+        mod.values(Z, TH, PRM, T, W, vals)
+        outs.append(jets + (vals,))
+        assert np.all(np.isfinite(vals))
+    for a, b in zip(*outs):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(outs[0][0], outs[0][3])  # fill's values are values' values
 
 
 @needs_numba
