@@ -16,6 +16,7 @@ time grid at least 5 times finer than the optimiser's.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import time as _time
@@ -385,16 +386,10 @@ class SearchMission:
     def sweep_width(self) -> float:
         """Effective sweep width W (length units) of the sensor on a flat floor:
         W = integral over lateral offset of (1 - exp(-exposure of a straight pass))."""
-        v = self.vehicles[0]
-        V = v.speed(self.length_unit_m)
-        reach = 10.0  # length units, far beyond the sonar's range
-        xs = np.linspace(-reach, reach, 801)
-        lat = np.linspace(-reach, reach, 801)
-        X, L = np.meshgrid(xs, lat, indexing="ij")
-        rate = self.sensor.rate(X, np.zeros_like(X), np.zeros_like(X), np.zeros_like(X), L)
-        dt = (xs[1] - xs[0]) / V
-        exposure = np.trapezoid(rate, dx=dt, axis=0)
-        return float(np.trapezoid(1.0 - np.exp(-exposure), lat))
+        V = self.vehicles[0].speed(self.length_unit_m)
+        if type(self.sensor).__hash__ in (None, object.__hash__):
+            return _sweep_width.__wrapped__(self.sensor, V)  # no value hash: not kept
+        return _sweep_width(self.sensor, V)
 
     def initial_mission_time(self) -> float:
         V = self.vehicles[0].speed(self.length_unit_m)
@@ -1149,6 +1144,22 @@ class SearchMission:
     def with_seafloor(self, seafloor) -> "SearchMission":
         return self._copy(seafloor=seafloor)
 
+
+
+@functools.lru_cache(maxsize=64)
+def _sweep_width(sensor, V):
+    """:meth:`SearchMission.sweep_width` of a sensor at speed V: 801 x 801 sensor
+    evaluations (about 0.16 s), asked for by every solve's start time and start track,
+    so kept per (sensor, speed) for sensors hashed by value (frozen dataclasses such as
+    :class:`ForwardLookingSonar`)."""
+    reach = 10.0  # length units, far beyond the sonar's range
+    xs = np.linspace(-reach, reach, 801)
+    lat = np.linspace(-reach, reach, 801)
+    X, L = np.meshgrid(xs, lat, indexing="ij")
+    rate = sensor.rate(X, np.zeros_like(X), np.zeros_like(X), np.zeros_like(X), L)
+    dt = (xs[1] - xs[0]) / V
+    exposure = np.trapezoid(rate, dx=dt, axis=0)
+    return float(np.trapezoid(1.0 - np.exp(-exposure), lat))
 
 __all__ = ["BoxArea", "Evaluation", "IPOPT_OPTIONS", "MissionResult", "SearchMission", "Track",
            "default_grid", "ELEMENT_S", "MIN_ELEMENTS"]

@@ -177,8 +177,12 @@ class IntegralExpectationKernel:
                              and self.N * len(self.p) >= PARALLEL_MIN_POINTS)
         t0 = time.perf_counter()
         try:
+            # always the threaded source (prange): numba writes the loop body as a
+            # function of its own, where LLVM vectorises the derivative loop (case 1, one
+            # thread: 8.50 against 13.85 ms a fill, benchmarks/kernel_fill.py); without
+            # threads it runs on one (:meth:`_run`), the same results to the bit
             source, params = compiled.generate(self.integ.body, self._leaf_kind, self.Kz,
-                                               self.Kz + self.nth, parallel=self.parallel)
+                                               self.Kz + self.nth, parallel=True)
         except compiled.Unsupported as err:
             warnings.warn(f"the numba kernel backend cannot compile the node '{err.node}' "
                           f"({err}); using the numpy jets", RuntimeWarning, stacklevel=3)
@@ -224,8 +228,22 @@ class IntegralExpectationKernel:
         gv = np.empty((N, M))
         gg = np.empty((len(mod.GKEYS), N, M))
         gh = np.empty((len(mod.HPAIRS), N, M))
-        mod.fill(*self._inputs(zvals, theta, pts), gv, gg, gh)
+        self._run(mod.fill, *self._inputs(zvals, theta, pts), gv, gg, gh)
         return gv, gg, gh
+
+    def _run(self, driver, *args):
+        """A compiled driver on numba's threads, or on one without :attr:`parallel`
+        (numba's thread count is the calling thread's own, restored after)."""
+        if self.parallel:
+            return driver(*args)
+        import numba
+
+        was = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return driver(*args)
+        finally:
+            numba.set_num_threads(was)
 
     def _G_compact(self, gg, M):
         """G = dE_j/du (M, n) from the compact gradient of the compiled integrand."""
@@ -254,7 +272,7 @@ class IntegralExpectationKernel:
         N, M = self.N, len(pts)
         if self.backend == "numba":
             gv = np.empty((N, M))
-            self._compiled[0].values(*self._inputs(zvals, theta, pts), gv)
+            self._run(self._compiled[0].values, *self._inputs(zvals, theta, pts), gv)
             return gv
         gj = JetEvaluator(self._leaf_g(zvals, theta, pts, seeds=False)).evaluate(self.integ.body)
         return np.broadcast_to(gj.v, (N, M))

@@ -299,6 +299,37 @@ def test_sweep_width_is_positive_plausible_and_matches_an_independent_integral()
     assert slow >= W
 
 
+def test_sweep_width_is_kept_per_sensor_and_speed_only_for_value_hashed_sensors():
+    from dataclasses import replace
+
+    from infmcm.mcm import mission as mission_module
+
+    kept = mission_module._sweep_width
+    m = SearchMission()
+    W = m.sweep_width()
+    hits = kept.cache_info().hits
+    assert m._copy(risk=0.2).sweep_width() == W and kept.cache_info().hits == hits + 1
+    assert W == kept.__wrapped__(m.sensor, V)  # the kept value is the computed one
+    # another sensor or speed is another width
+    narrow = SearchMission(sensor=replace(SONAR, fov_deg=60.0)).sweep_width()
+    assert narrow < W
+    assert SearchMission(vehicles=[NomotoVehicle(speed_mps=1.0)]).sweep_width() > W
+
+    class Plain:  # hashed by identity: its settings may change, so nothing is kept
+        gain = 1.0
+        length_unit_m = 100.0
+
+        def rate(self, *args):
+            return self.gain * SONAR.rate(*args)
+
+    sensor = Plain()
+    plain = SearchMission(sensor=sensor)
+    before = plain.sweep_width()
+    assert before == pytest.approx(W, rel=1e-12)
+    sensor.gain = 0.5
+    assert plain.sweep_width() < before
+
+
 def test_initial_mission_time_follows_the_sweep_width():
     for n, risk in ((1, 0.1), (2, 0.1), (2, 0.3)):
         m = SearchMission(vehicles=[NomotoVehicle(heading0=k * math.pi) for k in range(n)], risk=risk)

@@ -201,16 +201,27 @@ def test_parallel_numba_kernel_gives_the_serial_results_to_the_bit(seed, monkeyp
     serial = kernels.IntegralExpectationKernel(*args, chunk=16, parallel=False)
     par = kernels.IntegralExpectationKernel(*args, chunk=16, parallel=True)
     assert (serial.parallel, par.parallel) == (False, True)
+    # one source, threaded (prange) either way; the serial kernel runs it on one thread
+    assert serial._compiled[0] is par._compiled[0]
     assert "prange" in open(par._compiled[0].__file__).read()
-    assert "prange" not in open(serial._compiled[0].__file__).read()
+    import numba
+
+    asked = []
+    plain_set = numba.set_num_threads
+    monkeypatch.setattr(numba, "set_num_threads", lambda n: (asked.append(n), plain_set(n)))
     u = 0.3 + 0.4 * rng.standard_normal(serial.n)
+    before = numba.get_num_threads()
     for a, b in zip(serial.evaluate(u), par.evaluate(u)):
         np.testing.assert_array_equal(a, b)
     assert serial.value(u + 0.01) == par.value(u + 0.01)
+    assert asked and asked[0::2] == [1] * (len(asked) // 2)  # one thread, then restored
+    assert numba.get_num_threads() == before
+    asked.clear()
+    par.evaluate(u + 0.02)
+    assert asked == []  # the threaded kernel leaves the threads alone
+    monkeypatch.undo()
     # "auto": threads only on grids of PARALLEL_MIN_POINTS pairs or more
     assert kernels.IntegralExpectationKernel(*args).parallel is False
-    import numba
-
     monkeypatch.setattr(kernels, "PARALLEL_MIN_POINTS", N * M)
     assert kernels.IntegralExpectationKernel(*args).parallel is (numba.config.NUMBA_NUM_THREADS > 1)
     with pytest.raises(Exception, match="parallel must be 'auto', True or False"):
