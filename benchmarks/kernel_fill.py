@@ -18,8 +18,10 @@ the bit. The drivers run on the kernel's threads as in a solve (numba's on grids
 size; ``NUMBA_NUM_THREADS=1`` for one). The kernels' source is threaded (``prange``)
 whether or not they run on threads (since 2026-12-18: numba writes the loop body as a
 function of its own, where LLVM vectorises the derivative loop); ``--serial-source``
-writes both forms without it, as the one-thread kernels were before. Not part of the
-test run (about 20 s, more when numba compiles a form for the first time).
+writes both forms without it, as the one-thread kernels were before. "load s" is the
+seconds numba took to compile each form, or to load it from its cache;
+``INFMCM_KERNEL_CACHE=$(mktemp -d)`` makes both first compiles. Not part of the test run
+(about 20 s, more when numba compiles a form for the first time).
 """
 
 import argparse
@@ -79,7 +81,10 @@ def main(argv=None):
                                            stage_calls=staged)
         t0 = time.perf_counter()
         mod, _ = compiled.load(source)
-        mods[staged] = (mod, time.perf_counter() - t0)
+        seconds = time.perf_counter() - t0
+        if mod is inner._compiled[0]:  # the kernel's own: its compile (or load) when built
+            seconds = inner.compile_seconds
+        mods[staged] = (mod, seconds)
     Z = np.ascontiguousarray(u[: N * Kz].reshape(N, Kz))
     TH = np.ascontiguousarray(u[N * Kz:])
     PRM = np.array([p.value for p in params], dtype=float)
