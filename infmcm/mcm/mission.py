@@ -1145,7 +1145,6 @@ class SearchMission:
         return self._copy(seafloor=seafloor)
 
 
-
 @functools.lru_cache(maxsize=64)
 def _sweep_width(sensor, V):
     """:meth:`SearchMission.sweep_width` of a sensor at speed V: 801 x 801 sensor
@@ -1160,6 +1159,7 @@ def _sweep_width(sensor, V):
     dt = (xs[1] - xs[0]) / V
     exposure = np.trapezoid(rate, dx=dt, axis=0)
     return float(np.trapezoid(1.0 - np.exp(-exposure), lat))
+
 
 __all__ = ["BoxArea", "Evaluation", "IPOPT_OPTIONS", "MissionResult", "SearchMission", "Track",
            "default_grid", "ELEMENT_S", "MIN_ELEMENTS"]

@@ -179,8 +179,9 @@ class IntegralExpectationKernel:
         try:
             # always the threaded source (prange): numba writes the loop body as a
             # function of its own, where LLVM vectorises the derivative loop (case 1, one
-            # thread: 8.50 against 13.85 ms a fill, benchmarks/kernel_fill.py); without
-            # threads it runs on one (:meth:`_run`), the same results to the bit
+            # thread: 8.20 against 17.96 ms a fill, benchmarks/kernel_fill.py and its
+            # --serial-source); without threads it runs on one (:meth:`_run`), the same
+            # results to the bit
             source, params = compiled.generate(self.integ.body, self._leaf_kind, self.Kz,
                                                self.Kz + self.nth, parallel=True)
         except compiled.Unsupported as err:
