@@ -131,6 +131,7 @@ class IntegralExpectationKernel:
         self._u = None
         self._cache = None
         self._jets = None  # (u, the jets of each chunk) from value(), for evaluate(u)
+        self._buffers = {}  # the jets' arrays of each chunk (:meth:`_compiled_jets`)
         self._compiled = None
         #: seconds spent generating the source and compiling it (or loading numba's cache)
         self.compile_seconds = 0.0
@@ -221,14 +222,23 @@ class IntegralExpectationKernel:
                 np.array([p.value for p in params], dtype=float), self.times,
                 np.ascontiguousarray(pts, dtype=float))
 
-    def _compiled_jets(self, zvals, theta, pts):
+    def _compiled_jets(self, zvals, theta, pts, slot=None):
         """The compiled integrand's jets, compact: gv (N, M), gg (len(GKEYS), N, M),
-        gh (len(HPAIRS), N, M) (see :mod:`compiled`)."""
+        gh (len(HPAIRS), N, M) (see :mod:`compiled`). ``slot`` (the chunk's first
+        sample): the jets go into arrays kept for that chunk and overwritten by its next
+        fill, instead of new ones (about 6 MB a chunk on the mission: fresh pages to
+        fault in at every IPOPT evaluation); the caller must be done with the chunk's
+        previous jets."""
         mod = self._compiled[0]
         N, M = self.N, len(pts)
-        gv = np.empty((N, M))
-        gg = np.empty((len(mod.GKEYS), N, M))
-        gh = np.empty((len(mod.HPAIRS), N, M))
+        shapes = ((N, M), (len(mod.GKEYS), N, M), (len(mod.HPAIRS), N, M))
+        if slot is None:
+            gv, gg, gh = (np.empty(sh) for sh in shapes)
+        else:
+            kept = self._buffers.get(slot)
+            if kept is None or kept[0].shape != shapes[0]:
+                kept = self._buffers[slot] = tuple(np.empty(sh) for sh in shapes)
+            gv, gg, gh = kept
         self._run(mod.fill, *self._inputs(zvals, theta, pts), gv, gg, gh)
         return gv, gg, gh
 
@@ -351,7 +361,7 @@ class IntegralExpectationKernel:
             chunks = []
             for a in range(0, len(self.p), self.chunk):
                 pts = self.points[a:a + self.chunk]
-                jets = self._compiled_jets(zvals, theta, pts)
+                jets = self._compiled_jets(zvals, theta, pts, slot=a)
                 chunks.append(jets)
                 E = self.q @ jets[0]
                 fj = JetEvaluator(self._leaf_f(E, theta, pts, seeds=False)).evaluate(self.measure.body)
@@ -401,7 +411,7 @@ class IntegralExpectationKernel:
             if kept is not None:
                 gv, gg, gh = kept[c]
             elif numba:
-                gv, gg, gh = self._compiled_jets(zvals, theta, pts)
+                gv, gg, gh = self._compiled_jets(zvals, theta, pts, slot=a)
             else:
                 gv, gg, gh = self._integrand(zvals, theta, pts)
             E = self.q @ gv  # (M,)

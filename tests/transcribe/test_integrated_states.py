@@ -171,7 +171,7 @@ def test_value_keeps_the_jets_for_the_derivatives_at_the_same_point(kernel_state
     assert inner.backend == "numba"
     calls = []
     real = inner._compiled_jets
-    monkeypatch.setattr(inner, "_compiled_jets", lambda *a: calls.append(1) or real(*a))
+    monkeypatch.setattr(inner, "_compiled_jets", lambda *a, **k: calls.append(1) or real(*a, **k))
     v = v0 + 0.05
     R = kern.value(v)
     assert len(calls) == 1
@@ -184,6 +184,15 @@ def test_value_keeps_the_jets_for_the_derivatives_at_the_same_point(kernel_state
     kern.evaluate(v + 0.02)  # not the point of the last value: its own jets
     assert len(calls) == 3
     assert inner._jets is None  # dropped once used or passed over
+    # the jets' arrays are kept per chunk and refilled: a point's results do not depend
+    # on what the arrays held before
+    arrays = [id(a) for b in inner._buffers.values() for a in b]
+    kern.value(v + 0.03)
+    kern.value(v)
+    R3, g3, H3 = kern.evaluate(v + 0.03)  # the arrays now hold v's jets: computed again
+    R4, g4, H4 = _kernel(vehicle_model(), kernel_states=kernel_states)[2].evaluate(v + 0.03)
+    assert R3 == R4 and np.array_equal(g3, g4) and np.array_equal(H3, H4)
+    assert [id(a) for b in inner._buffers.values() for a in b] == arrays
 
 
 @pytest.mark.parametrize("min_time", [False, True])
