@@ -222,23 +222,19 @@ class IntegralExpectationKernel:
                 np.array([p.value for p in params], dtype=float), self.times,
                 np.ascontiguousarray(pts, dtype=float))
 
-    def _compiled_jets(self, zvals, theta, pts, slot=None):
+    def _compiled_jets(self, zvals, theta, pts, slot):
         """The compiled integrand's jets, compact: gv (N, M), gg (len(GKEYS), N, M),
-        gh (len(HPAIRS), N, M) (see :mod:`compiled`). ``slot`` (the chunk's first
-        sample): the jets go into arrays kept for that chunk and overwritten by its next
-        fill, instead of new ones (about 6 MB a chunk on the mission: fresh pages to
-        fault in at every IPOPT evaluation); the caller must be done with the chunk's
-        previous jets."""
+        gh (len(HPAIRS), N, M) (see :mod:`compiled`), written into the arrays kept for
+        the chunk ``slot`` (its first sample) and overwritten by its next fill, instead
+        of new ones (about 6 MB a chunk on the mission: fresh pages to fault in at every
+        IPOPT evaluation); the caller must be done with the chunk's previous jets."""
         mod = self._compiled[0]
         N, M = self.N, len(pts)
-        shapes = ((N, M), (len(mod.GKEYS), N, M), (len(mod.HPAIRS), N, M))
-        if slot is None:
-            gv, gg, gh = (np.empty(sh) for sh in shapes)
-        else:
-            kept = self._buffers.get(slot)
-            if kept is None or kept[0].shape != shapes[0]:
-                kept = self._buffers[slot] = tuple(np.empty(sh) for sh in shapes)
-            gv, gg, gh = kept
+        kept = self._buffers.get(slot)
+        if kept is None or kept[0].shape != (N, M):
+            kept = self._buffers[slot] = (np.empty((N, M)), np.empty((len(mod.GKEYS), N, M)),
+                                          np.empty((len(mod.HPAIRS), N, M)))
+        gv, gg, gh = kept
         self._run(mod.fill, *self._inputs(zvals, theta, pts), gv, gg, gh)
         return gv, gg, gh
 
@@ -361,7 +357,7 @@ class IntegralExpectationKernel:
             chunks = []
             for a in range(0, len(self.p), self.chunk):
                 pts = self.points[a:a + self.chunk]
-                jets = self._compiled_jets(zvals, theta, pts, slot=a)
+                jets = self._compiled_jets(zvals, theta, pts, a)
                 chunks.append(jets)
                 E = self.q @ jets[0]
                 fj = JetEvaluator(self._leaf_f(E, theta, pts, seeds=False)).evaluate(self.measure.body)
@@ -411,7 +407,7 @@ class IntegralExpectationKernel:
             if kept is not None:
                 gv, gg, gh = kept[c]
             elif numba:
-                gv, gg, gh = self._compiled_jets(zvals, theta, pts, slot=a)
+                gv, gg, gh = self._compiled_jets(zvals, theta, pts, a)
             else:
                 gv, gg, gh = self._integrand(zvals, theta, pts)
             E = self.q @ gv  # (M,)
