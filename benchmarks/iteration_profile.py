@@ -99,7 +99,7 @@ def main(argv=None):
     add_element_s(ap)
     ap.add_argument("--exposure-nodes", choices=("scheme", "ends"), default="scheme",
                     help="the exposure integral's nodes (SearchMission(exposure_nodes=...))")
-    ap.add_argument("--kernel-states", choices=("integrated", "inputs"), default="integrated",
+    ap.add_argument("--kernel-states", choices=("integrated", "driven", "inputs"), default="integrated",
                     help="the solve's kernel_states (inputs: x, y, psi all kernel inputs)")
     ap.add_argument("--keep-derivatives", action="store_true",
                     help="keep the derivative values as IPOPT variables (eliminate_derivatives=False)")

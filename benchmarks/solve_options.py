@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,inputs,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
+        [--sets default,inputs,driven,quasi,racetrack,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
         collocated,start100,start090] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
@@ -15,6 +15,14 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``inputs``: ``kernel_states`` 'inputs' (x, y and the heading of each vehicle all risk
   kernel inputs at every time point: three inputs per vehicle and time point instead of
   the default 'integrated''s one; the default before 2026-12-17);
+- ``driven``: ``kernel_states`` 'driven' (the headings formed inside the kernel from the
+  rudders through the steering's linear ODEs: one rudder an element and the initial
+  states as inputs, about half the integrated form's);
+- ``quasi``: the mission's ``steering`` 'quasi_steady' (r = K u: no turn-rate state and
+  no stiff lag in the optimisation model; the validation re-simulates the full Nomoto
+  model either way);
+- ``racetrack``: the mission's ``guess`` 'racetrack' (the first solve starts from
+  straight legs joined by turns instead of the spiral);
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
   is already good into the interior);
@@ -88,6 +96,9 @@ RISK = 0.10
 SETS = {
     "default": {},
     "inputs": {"kernel_states": "inputs"},
+    "driven": {"kernel_states": "driven"},
+    "quasi": {"mission": {"steering": "quasi_steady"}},
+    "racetrack": {"mission": {"guess": "racetrack"}},
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},

@@ -94,10 +94,11 @@ def _parser():
                      help="where the exposure integral is summed: 'scheme' (every collocation "
                           "point) or 'ends' (the trapezoid on the element ends: half the kernel's "
                           "time points); SearchMission(exposure_nodes=...), default the scenario's")
-    run.add_argument("--kernel-states", choices=("integrated", "inputs"),
+    run.add_argument("--kernel-states", choices=("integrated", "driven", "inputs"),
                      help="the risk kernel's inputs: 'integrated' (x, y formed inside the kernel "
-                          "from the headings; the default) or 'inputs' (x, y, heading all "
-                          "inputs); SearchMission.solve(kernel_states=...)")
+                          "from the headings; the default), 'driven' (the headings too, from the "
+                          "rudders) or 'inputs' (x, y, heading all inputs); "
+                          "SearchMission.solve(kernel_states=...)")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
     run.add_argument("--seed", type=int)
     run.add_argument("--strategy", choices=STRATEGIES,

@@ -179,12 +179,17 @@ def solve(
         Sample rule of the random parameters (one rule for all, or per parameter).
     measure_form : "auto" | "expand" | "lift" | "kernel"
         Default form of the measures whose own form is "auto".
-    kernel_states : "integrated" | "inputs"
+    kernel_states : "integrated" | "driven" | "inputs"
         "integrated" (default): a measure kernel forms inside itself the states that the
         time scheme integrates explicitly from its other inputs (``deriv(x, t) == f``
         with f of the other inputs; :class:`~infmcm.transcribe.kernels.IntegratedStatesKernel`),
-        so its dense Hessian block has fewer rows (README *Transcription*). "inputs":
-        every state the kernel's integrand uses is an input of the kernel.
+        so its dense Hessian block has fewer rows (README *Transcription*). "driven":
+        besides, where the states it keeps follow linear ODEs driven by controls
+        (psi' = T r, r' = T (K u - r) / T_N), the kernel forms them too, from the
+        controls (one value an element for a piecewise-constant one) and their initial
+        values (:class:`~infmcm.transcribe.kernels.DrivenStatesKernel`), when that takes
+        fewer inputs. "inputs": every state the kernel's integrand uses is an input of
+        the kernel.
     eliminate_derivatives : bool
         True (default): each derivative value that a discretisation equation defines is
         substituted by that equation's linear form in the states, and the equation and

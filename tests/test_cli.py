@@ -321,7 +321,7 @@ def test_parser_accepts_the_rules_and_exposure_nodes():
     for name in ("scheme", "ends"):
         assert parse(["run", SCENARIO, "--case", "1", "--exposure-nodes", name]).exposure_nodes == name
     assert parse(["run", SCENARIO, "--case", "1"]).exposure_nodes is None
-    for name in ("integrated", "inputs"):
+    for name in ("integrated", "driven", "inputs"):
         assert parse(["run", SCENARIO, "--case", "1", "--kernel-states", name]).kernel_states == name
     assert parse(["run", SCENARIO, "--case", "1"]).kernel_states is None
 

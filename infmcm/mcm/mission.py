@@ -508,8 +508,10 @@ class SearchMission:
 
         ``kernel_states`` (:func:`infmcm.solve.solve`): 'integrated' (default), the risk
         kernel forms x and y from the headings (one input per vehicle and time point);
-        'inputs', x, y and the heading are all inputs (the path before 2026-12-17). The
-        log's first line of each pass says which inputs the kernel got.
+        'driven', the headings too, from the rudders (one input per vehicle and element,
+        through the steering's linear ODEs); 'inputs', x, y and the heading are all
+        inputs (the path before 2026-12-17). The log's first line of each pass says which
+        inputs the kernel got.
         ``eliminate_derivatives`` (:func:`infmcm.solve.solve`): True (default), the
         derivative values leave the NLP, substituted by their discretisation equations;
         False keeps them as IPOPT variables (the form before 2026-12-18).

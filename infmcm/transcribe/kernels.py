@@ -36,7 +36,7 @@ import warnings
 import numpy as np
 from scipy import sparse
 
-from ..dsl.expressions import walk
+from ..dsl.expressions import Add, Const, Div, Mul, Neg, walk
 from ..dsl.measures import Expectation, Integral, Measure
 from ..dsl.parameters import InfiniteParameter, Parameter, RandomComponent, RandomParameter
 from ..dsl.variables import Deriv, InfiniteVar, PointEval, Var
@@ -487,6 +487,20 @@ class IntegralExpectationKernel:
         return self._cache
 
 
+def _odes(t, tau):
+    """{id(v): (v, [rhs, ...])}: the right-hand sides of the model's ``deriv(v, tau) == rhs``
+    (either side) for each InfiniteVar v."""
+    odes = {}
+    for c in t.model.constraints:
+        rel = getattr(c, "relation", None)
+        if rel is None or rel.op != "==":
+            continue
+        for lhs, rhs in ((rel.lhs, rel.rhs), (rel.rhs, rel.lhs)):
+            if isinstance(lhs, Deriv) and lhs.parameter is tau and isinstance(lhs.target, InfiniteVar):
+                odes.setdefault(id(lhs.target), (lhs.target, []))[1].append(rhs)
+    return odes
+
+
 def integrators(t, integ, z):
     """({k: rhs}, C): the kernel inputs z[k] that the time scheme integrates explicitly
     from the others, and the scheme's integration map C on tau's grid
@@ -500,15 +514,7 @@ def integrators(t, integ, z):
     if C is None:
         return {}, None
     zid = {id(v): k for k, v in enumerate(z)}
-    odes = {}
-    for c in t.model.constraints:
-        rel = getattr(c, "relation", None)
-        if rel is None or rel.op != "==":
-            continue
-        for lhs, rhs in ((rel.lhs, rel.rhs), (rel.rhs, rel.lhs)):
-            if (isinstance(lhs, Deriv) and lhs.parameter is tau and isinstance(lhs.target, InfiniteVar)
-                    and id(lhs.target) in zid):
-                odes.setdefault(zid[id(lhs.target)], []).append(rhs)
+    odes = {zid[i]: rhss for i, (_, rhss) in _odes(t, tau).items() if i in zid}
     found = {}
     for k, rhss in odes.items():
         if len(rhss) != 1 or z[k].piecewise is not None:
@@ -652,10 +658,14 @@ class IntegratedStatesKernel:
             return self._cache[0]
         return self.inner.value(self.inner_inputs(v))
 
-    def evaluate(self, v):
-        """(R, gradient (n,), Hessian (n, n)) at inputs v."""
+    def evaluate(self, v, outer=None):
+        """(R, gradient (n,), Hessian (n, n)) at inputs v.
+
+        ``outer``: a matrix L (n, m) of inputs v = L w + l0 (:class:`DrivenStatesKernel`);
+        the gradient and Hessian returned are then those over w (m and (m, m)), with the
+        inner kernel's dense part assembled in the m columns. Not cached."""
         v = np.asarray(v, dtype=float)
-        if self._u is not None and np.array_equal(v, self._u):
+        if outer is None and self._u is not None and np.array_equal(v, self._u):
             return self._cache
         inner = self.inner
         N, Kz, Kk, nth_in = inner.N, inner.Kz, self.Kk, inner.nth
@@ -675,29 +685,294 @@ class IntegratedStatesKernel:
                 J[rows + k, self._bth + j] = self.Cg @ grads[e, Kk + j]
         for j in range(nth_in):
             J[N * Kz + j, self._bth + j] = 1.0
+        JL = J if outer is None else J @ outer
         # J^T H_u J assembled in the reduced space (H_u itself is never formed)
-        R, gu, H = inner.evaluate(self._inner_u(Zk, z0, th, vals), project=J)
-        grad = J.T @ gu
-        # the right-hand sides' own curvature, weighted by lambda_ec
+        R, gu, H = inner.evaluate(self._inner_u(Zk, z0, th, vals), project=JL)
+        grad = JL.T @ gu
+        # the right-hand sides' own curvature, weighted by lambda_ec (over v: into H, or
+        # into Hv, then projected on w)
         gz = gu[: N * Kz].reshape(N, Kz)
-        S = np.zeros_like(hess[0]) if self.ne else None
-        for e, k in enumerate(self.elim):
-            S += (self.Cg.T @ gz[:, k])[None, None, :] * hess[e]
         if self.ne:
+            Hv = H if outer is None else np.zeros((self.n, self.n))
+            S = np.zeros_like(hess[0])
+            for e, k in enumerate(self.elim):
+                S += (self.Cg.T @ gz[:, k])[None, None, :] * hess[e]
             cols_c = [self._pos_c * Kk + j for j in range(Kk)] if self._pos_c is not None else []
             for a in range(Kk):
                 for b in range(Kk):
                     if np.any(S[a, b]):
-                        H[cols_c[a], cols_c[b]] += S[a, b]
+                        Hv[cols_c[a], cols_c[b]] += S[a, b]
                 for b in range(self.nth):
                     if np.any(S[a, Kk + b]):
-                        H[cols_c[a], self._bth + b] += S[a, Kk + b]
-                        H[self._bth + b, cols_c[a]] += S[a, Kk + b]
+                        Hv[cols_c[a], self._bth + b] += S[a, Kk + b]
+                        Hv[self._bth + b, cols_c[a]] += S[a, Kk + b]
             for a in range(self.nth):
                 for b in range(self.nth):
-                    H[self._bth + a, self._bth + b] += S[Kk + a, Kk + b].sum()
+                    Hv[self._bth + a, self._bth + b] += S[Kk + a, Kk + b].sum()
+            if outer is not None:
+                H += outer.T @ (Hv @ outer)
+        if outer is not None:
+            return R, grad, H
         self._u = v.copy()
         self._cache = (R, grad, H)
+        return self._cache
+
+
+def _affine(expr, is_var):
+    """({id(v): (v, coefficient)}, constant) with expr = sum coefficient v + constant, the
+    coefficients and the constant expressions free of the nodes ``is_var`` accepts, or
+    None if expr is not affine in them."""
+    if is_var(expr):
+        return {id(expr): (expr, Const(1.0))}, Const(0.0)
+    if not any(is_var(n) for n in walk(expr)):
+        return {}, expr
+    if isinstance(expr, Add):
+        terms, const = {}, Const(0.0)
+        for t in expr.terms:
+            part = _affine(t, is_var)
+            if part is None:
+                return None
+            for i, (v, c) in part[0].items():
+                terms[i] = (v, terms[i][1] + c) if i in terms else (v, c)
+            const = const + part[1]
+        return terms, const
+    if isinstance(expr, Neg):
+        part = _affine(expr.arg, is_var)
+        if part is None:
+            return None
+        return {i: (v, -c) for i, (v, c) in part[0].items()}, -part[1]
+    if isinstance(expr, (Mul, Div)):
+        a, b = expr.left, expr.right
+        free_b = not any(is_var(n) for n in walk(b))
+        if isinstance(expr, Div):
+            if not free_b:
+                return None
+            part = _affine(a, is_var)
+            return None if part is None else ({i: (v, c / b) for i, (v, c) in part[0].items()}, part[1] / b)
+        if not free_b:
+            a, b = b, a
+            if any(is_var(n) for n in walk(b)):
+                return None
+        part = _affine(a, is_var)
+        return None if part is None else ({i: (v, c * b) for i, (v, c) in part[0].items()}, part[1] * b)
+    return None
+
+
+def linear_chain(t, tau, states):
+    """The states' linear ODEs and what drives them, or None.
+
+    From ``states`` (InfiniteVars over tau alone), follow each one's ODE
+    ``deriv(s, tau) == rhs``: each must be the only one of s and affine in InfiniteVars
+    over tau alone, with coefficients of constants, Parameters and tau; an InfiniteVar in
+    it with an ODE joins the chain (the same rules), one without is a driver (a control).
+    Returns (chain [(state, {id(v): (v, coefficient)}, constant)], drivers [InfiniteVar]);
+    None if a state's ODE is missing, not the only one, or not of that form (finite
+    variables in it included: with T_f a variable, T_f r is not affine)."""
+    odes = _odes(t, tau)
+
+    def over_tau(n):
+        return isinstance(n, InfiniteVar) and len(n.parameters) == 1 and n.parameters[0] is tau
+
+    chain, drivers, seen = [], [], set()
+    todo = list(states)
+    while todo:
+        s = todo.pop(0)
+        if id(s) in seen:
+            continue
+        seen.add(id(s))
+        if id(s) not in odes:
+            if any(s is q for q in states):
+                return None  # a kernel input without an ODE stays an input (no chain)
+            drivers.append(s)
+            continue
+        rhss = odes[id(s)][1]
+        if len(rhss) != 1 or s.piecewise is not None or not over_tau(s):
+            return None
+        for n in walk(rhss[0]):
+            if isinstance(n, (Measure, Deriv, PointEval, RandomParameter, RandomComponent, Var)):
+                return None
+            if isinstance(n, InfiniteVar) and not over_tau(n):
+                return None
+            if isinstance(n, InfiniteParameter) and n is not tau:
+                return None
+        part = _affine(rhss[0], over_tau)
+        if part is None:
+            return None
+        chain.append((s, part[0], part[1]))
+        todo += [v for v, _ in part[0].values() if id(v) not in seen]
+    order = lambda c: c._order
+    return chain, sorted(drivers, key=order)
+
+
+class DrivenStatesKernel:
+    """A kernel on the drivers of linear ODEs: where the states an
+    :class:`IntegratedStatesKernel` keeps as inputs (a heading) follow linear ODEs
+    (:func:`linear_chain`: psi' = T_f r, r' = T_f (K u - r) / T_N) driven by controls
+    (the rudder u), the scheme's discrete solution of those ODEs is affine in the
+    controls' values and the chain's initial states,
+
+        S = A^-1 (B w + b),   A = I - (C scaled by the chain's coefficients),
+
+    C the scheme's integration map (:func:`integrators`): every collocation equation of
+    the chain at once, exact for the discrete solution the Pyomo model's equations hold.
+    The kernel's inputs w are the drivers (one value an element for a piecewise-constant
+    control, else one a collocation point), the chain's states at t_0, then the wrapped
+    kernel's integrated states at t_0 and finite variables; its inputs v = L w + l0. The
+    value, gradient L^T g_v and Hessian L^T H_v L are the wrapped kernel's through that
+    map; the dense Hessian block is over the drivers (on the paper's vehicle one rudder an
+    element instead of a heading a grid point: about half the rows). The chain's
+    coefficients are read at every evaluation (Parameters may change); the Pyomo model
+    keeps every state and equation."""
+
+    def __init__(self, base, chain, drivers, C, grid_points, ends):
+        self.base = base
+        self.chain = [s for s, _, _ in chain]
+        self._terms = [(terms, const) for _, terms, const in chain]
+        self.drivers = list(drivers)
+        self.tau = base.inner.integ.parameter
+        Ng = len(grid_points)
+        self.C = C
+        self.times = np.asarray(grid_points, dtype=float)
+        self.colloc = np.nonzero(np.any(C != 0.0, axis=0))[0]
+        self.ends = np.asarray(ends, dtype=int)  # grid indices of the element ends after t_0
+        # each driver's columns: per element (piecewise constant) or per collocation point
+        self.driver_points, self._select = [], []
+        for d in self.drivers:
+            if d.piecewise == "constant":
+                pos = np.searchsorted(self.ends, self.colloc, side="left")
+                self.driver_points.append(self.ends)
+            else:
+                pos = np.arange(len(self.colloc))
+                self.driver_points.append(self.colloc)
+            E = np.zeros((len(self.colloc), len(self.driver_points[-1])))
+            E[np.arange(len(self.colloc)), pos] = 1.0
+            self._select.append(E)
+        self.nD = sum(len(p) for p in self.driver_points)
+        self.m = len(self.chain)
+        self.Ng = Ng
+        where = {id(s): k for k, s in enumerate(self.chain)}
+        self._rows = []  # for each input row of base's kept states: (chain index, grid index)
+        for gp in base.P:
+            for k in base.kept:
+                self._rows.append((where[id(base.inner.z[k])], int(gp)))
+        self.nrest = base.n - base._bz0  # integrated states at t_0, finite variables
+        self.n = self.nD + self.m + self.nrest
+        self._params = sorted({id(n): n for _, terms, const in chain
+                               for e in [const] + [c for _, c in terms.values()]
+                               for n in walk(e) if isinstance(n, Parameter)}.values(),
+                              key=lambda p: p._order)
+        self._map_for = None
+        self._u = None
+        self._cache = None
+
+    def __getattr__(self, name):  # N, p, z, inner, backend, parallel, ... of the wrapped kernel
+        if name == "base":
+            raise AttributeError(name)
+        return getattr(self.base, name)
+
+    def describe(self):
+        base, inner = self.base, self.base.inner
+        per = ", ".join(f"{d.name} at {len(p)} {'elements' if d.piecewise == 'constant' else 'points'}"
+                        for d, p in zip(self.drivers, self.driver_points))
+        chain = ", ".join(s.name for s in self.chain)
+        elim = ", ".join(inner.z[k].name for k in base.elim)
+        th = f" and {', '.join(v.name for v in base.thetas)}" if base.thetas else ""
+        start = ", ".join(filter(None, [chain, elim]))
+        formed = f"{chain} formed inside from their linear ODEs"
+        if elim:
+            formed += f", {elim} from their ODEs"
+        threads = ", threaded" if inner.parallel else ""
+        return (f"{self.n} inputs ({per}; {start} at the start{th}; {formed} at {inner.N} time "
+                f"points: {base.n} inputs otherwise, {inner.n} with every state); "
+                f"{len(inner.p)} samples; {inner.backend}{threads}")
+
+    # ------------------------------------------------------------------ the map
+    def _coefficient(self, expr):
+        """The value of a coefficient expression at the collocation points (Nc,)."""
+        tc = self.times[self.colloc]
+
+        def leaf(n):
+            if isinstance(n, Parameter):
+                return Jet(np.asarray(n.value, dtype=float))
+            if n is self.tau:
+                return Jet(tc)
+            return None
+
+        return np.broadcast_to(np.asarray(JetEvaluator(leaf).evaluate(expr).v, dtype=float), tc.shape)
+
+    def affine_map(self):
+        """(L, l0): the wrapped kernel's inputs v = L w + l0 (kept for the Parameters'
+        current values)."""
+        key = tuple(float(p.value) for p in self._params)
+        if self._map_for is not None and self._map_for[0] == key:
+            return self._map_for[1]
+        Ng, m, cols = self.Ng, self.m, self.colloc
+        Cc = self.C[:, cols]
+        A = np.eye(m * Ng)
+        B = np.zeros((m * Ng, self.nD + m))
+        b = np.zeros(m * Ng)
+        where = {id(s): k for k, s in enumerate(self.chain)}
+        offsets = np.concatenate(([0], np.cumsum([len(p) for p in self.driver_points])))
+        dpos = {id(d): j for j, d in enumerate(self.drivers)}
+        for k, (terms, const) in enumerate(self._terms):
+            rows = slice(k * Ng, (k + 1) * Ng)
+            for v, coef in terms.values():
+                Cw = Cc * self._coefficient(coef)[None, :]
+                if id(v) in where:
+                    l = where[id(v)]
+                    A[rows, l * Ng + cols] -= Cw
+                else:
+                    j = dpos[id(v)]
+                    B[rows, offsets[j]:offsets[j + 1]] += Cw @ self._select[j]
+            b[rows] += Cc @ self._coefficient(const)
+            B[rows, self.nD + k] = 1.0
+        try:
+            X = np.linalg.solve(A, np.column_stack([B, b]))
+        except np.linalg.LinAlgError as err:
+            raise TranscriptionError(f"the linear ODEs of {', '.join(s.name for s in self.chain)} have "
+                                     f"no unique discrete solution on this grid ({err}); use "
+                                     "kernel_states='integrated'") from err
+        base = self.base
+        L = np.zeros((base.n, self.n))
+        l0 = np.zeros(base.n)
+        for r, (k, g) in enumerate(self._rows):
+            L[r, : self.nD + m] = X[k * Ng + g, :-1]
+            l0[r] = X[k * Ng + g, -1]
+        L[base._bz0:, self.nD + m:] = np.eye(self.nrest)
+        self._map_for = (key, (L, l0), X)
+        return L, l0
+
+    def chain_values(self, w):
+        """The chain's states at every grid point (m, N_grid) for inputs w: the scheme's
+        discrete solution of their linear ODEs."""
+        self.affine_map()
+        X = self._map_for[2]
+        w = np.asarray(w, dtype=float)
+        return (X[:, :-1] @ w[: self.nD + self.m] + X[:, -1]).reshape(self.m, self.Ng)
+
+    def base_inputs(self, w):
+        """The wrapped kernel's inputs v = L w + l0."""
+        L, l0 = self.affine_map()
+        return L @ np.asarray(w, dtype=float) + l0
+
+    def inner_inputs(self, w):
+        """The inner kernel's inputs u."""
+        return self.base.inner_inputs(self.base_inputs(w))
+
+    def value(self, w):
+        w = np.asarray(w, dtype=float)
+        if self._u is not None and np.array_equal(w, self._u):
+            return self._cache[0]
+        return self.base.value(self.base_inputs(w))
+
+    def evaluate(self, w):
+        """(R, gradient (n,), Hessian (n, n)) at inputs w."""
+        w = np.asarray(w, dtype=float)
+        if self._u is not None and np.array_equal(w, self._u):
+            return self._cache
+        L, l0 = self.affine_map()
+        self._cache = self.base.evaluate(L @ w + l0, outer=L)
+        self._u = w.copy()
         return self._cache
 
 
@@ -792,15 +1067,28 @@ def build_kernel_block(t, measure, name, objective=None):
     times = np.asarray(t.points[tau], dtype=float)
     kernel = IntegralExpectationKernel(measure, integ, z, thetas, times, t.integral_weights(integ),
                                        t.samples[w].points, t.samples[w].weights)
-    elim, C = integrators(t, integ, z) if t.kernel_states == "integrated" else ({}, None)
-    if elim:
+    elim, C = integrators(t, integ, z) if t.kernel_states in ("integrated", "driven") else ({}, None)
+    if elim or (C is not None and t.kernel_states == "driven"):
         extra = sorted({id(n): n for k in elim for n in walk(elim[k]) if isinstance(n, Var)}.values(),
                        key=lambda c: c._order)
         wrapped = IntegratedStatesKernel(kernel, elim, C, times, extra)
-        if wrapped.n < kernel.n:
+        if wrapped.n < kernel.n or (t.kernel_states == "driven" and not elim):
             kernel = wrapped
+    if t.kernel_states == "driven" and isinstance(kernel, IntegratedStatesKernel) and kernel.kept:
+        found = linear_chain(t, tau, [z[k] for k in kernel.kept])
+        if found is not None:
+            index = {g: i for i, g in enumerate(grid)}
+            ends = [index[e] for e in t.elements[tau][1:]]
+            driven = DrivenStatesKernel(kernel, *found, C, times, ends)
+            if driven.n < kernel.n:
+                kernel = driven
     inputs = []
-    if isinstance(kernel, IntegratedStatesKernel):
+    if isinstance(kernel, DrivenStatesKernel):
+        for d, pts in zip(kernel.drivers, kernel.driver_points):
+            inputs += [t.vars[d][grid[g]] for g in pts]
+        inputs += [t.vars[s][grid[0]] for s in kernel.chain]
+        inputs += [t.vars[z[k]][grid[0]] for k in kernel.base.elim]
+    elif isinstance(kernel, IntegratedStatesKernel):
         for gp in kernel.P:
             inputs += [t.vars[z[k]][grid[gp]] for k in kernel.kept]
         inputs += [t.vars[z[k]][grid[0]] for k in kernel.elim]
@@ -826,4 +1114,5 @@ def build_kernel_block(t, measure, name, objective=None):
     return out, kernel
 
 
-__all__ = ["IntegralExpectationKernel", "KERNEL_MIN_POINTS", "build_kernel_block", "match"]
+__all__ = ["DrivenStatesKernel", "IntegralExpectationKernel", "IntegratedStatesKernel", "KERNEL_MIN_POINTS",
+           "build_kernel_block", "linear_chain", "match"]

@@ -45,7 +45,7 @@ from .options import Collocation, FiniteDifference
 
 
 #: the choices of ``transcribe(kernel_states=...)``
-KERNEL_STATES = ("integrated", "inputs")
+KERNEL_STATES = ("integrated", "driven", "inputs")
 
 
 @dataclass
@@ -63,7 +63,8 @@ class Transcription:
     quad_ends: dict = field(default_factory=dict)  #: InfiniteParameter -> trapezoid on element ends
     elements: dict = field(default_factory=dict)  #: InfiniteParameter -> element boundaries
     #: "integrated": measure kernels form the states the scheme integrates explicitly from
-    #: the others (kernels.IntegratedStatesKernel); "inputs": every state an input
+    #: the others (kernels.IntegratedStatesKernel); "driven": also the states of linear
+    #: ODEs from their controls (kernels.DrivenStatesKernel); "inputs": every state an input
     kernel_states: str = "integrated"
     samples: dict = field(default_factory=dict)  #: RandomParameter -> Samples
     vars: dict = field(default_factory=dict)  #: Var / InfiniteVar / Parameter -> Pyomo
@@ -729,8 +730,9 @@ def transcribe(
     model.validate()
     if kernel_states not in KERNEL_STATES:
         raise ModelError(f"kernel_states = {kernel_states!r}: choose 'integrated' (kernels form "
-                         "the states the time scheme integrates, the default) or 'inputs' (every "
-                         "state a kernel input)")
+                         "the states the time scheme integrates, the default), 'driven' (and the "
+                         "states of linear ODEs from their controls) or 'inputs' (every state a "
+                         "kernel input)")
     t = Transcription(
         model=model,
         pyomo=pyo.ConcreteModel(name=model.name),

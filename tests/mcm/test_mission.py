@@ -514,6 +514,38 @@ def test_exposure_on_element_ends_halves_the_kernel_inputs_and_survives_copies(c
                      ("scheme", "integrated"): (8, 10, 9), ("ends", "integrated"): (5, 11, 9)}
 
 
+@pytest.mark.parametrize("steering, chain", [("nomoto", ["psi1", "psi2", "r1", "r2"]),
+                                             ("quasi_steady", ["psi1", "psi2"])])
+def test_driven_risk_kernel_takes_the_rudders_and_is_the_integrated_one(steering, chain):
+    """kernel_states='driven': the risk kernel's inputs are each vehicle's rudder per
+    element and the initial states; the headings it forms from them (the steering's
+    linear ODEs) give the integrated kernel's risk and gradient through the map. Lifted
+    ripples (a kernel input without an ODE) keep the integrated kernel."""
+    from infmcm.transcribe import kernels
+
+    time = Collocation(nfe=4, ncp=2)
+    mission = SearchMission(vehicles=paper_fleet(2), steering=steering)
+    tr = transcribe(mission.build("min_risk", mission_time_s=600.0), time=time, samples=MonteCarlo(8),
+                    measure_form="kernel", kernel_states="driven")
+    ((_, out, kern),) = tr.kernels.values()
+    assert isinstance(kern, kernels.DrivenStatesKernel)
+    assert [s.name for s in kern.chain] == chain and [d.name for d in kern.drivers] == ["u1", "u2"]
+    assert kern.n == 2 * 4 + len(chain) + 4 and kern.base.n == 2 * 8 + 4
+    assert "u1 at 4 elements, u2 at 4 elements" in kern.describe()
+    w = np.array([v.value for v in out.parent_block().inputs.values()])
+    w[:8] = np.random.default_rng(0).uniform(-0.4, 0.4, 8)
+    R, g, _ = kern.evaluate(w)
+    L, l0 = kern.affine_map()
+    Rv, gv, _ = kern.base.evaluate(L @ w + l0)
+    assert R == Rv and 0 < R < 1
+    np.testing.assert_allclose(g, L.T @ gv, rtol=1e-12, atol=1e-14 * np.abs(gv).max())
+    lifted = SearchMission(seafloor=paper_seafloor(), ripples="lifted")
+    tr = transcribe(lifted.build("min_risk", mission_time_s=600.0), time=time, samples=MonteCarlo(8),
+                    measure_form="kernel", kernel_states="driven")
+    ((_, _, kern),) = tr.kernels.values()
+    assert type(kern) is kernels.IntegratedStatesKernel
+
+
 def test_build_with_lifted_ripples_gives_each_vehicle_its_ripple_variable(capsys):
     m = SearchMission(vehicles=paper_fleet(2), seafloor=paper_seafloor(), ripples="lifted").build()
     print(m)
