@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,inputs,driven,quasi,racetrack,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
+        [--sets default,inputs,driven,quasi,racetrack,stagecap,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
         collocated,start100,start090] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
@@ -23,6 +23,9 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   model either way);
 - ``racetrack``: the mission's ``guess`` 'racetrack' (the first solve starts from
   straight legs joined by turns instead of the spiral);
+- ``stagecap`` (case 3): IPOPT's ``max_iter`` 150 for the continuation's stages before
+  the last (each a start for the next; they converge to in-sample risks near 0 in
+  120-750 iterations); ``stages`` in a set holds solve options for those stages;
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
   is already good into the interior);
@@ -99,6 +102,7 @@ SETS = {
     "driven": {"kernel_states": "driven"},
     "quasi": {"mission": {"steering": "quasi_steady"}},
     "racetrack": {"mission": {"guess": "racetrack"}},
+    "stagecap": {"stages": {"options": {"max_iter": 150}}},
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},
@@ -142,6 +146,13 @@ def one(name, seed, n_time, n_samples, vehicles, case_name="1", element_s=None):
         opts["start_time_s"] = sweep * case.mission.initial_mission_time() / START_MARGIN
     if changes:
         case.stages = [st._copy(**changes) for st in case.stages]
+    early_stages = opts.pop("stages", None)  # solve options of the stages before the last
+    if early_stages:
+        if len(case.stages) < 2:
+            raise SystemExit(f"the set {name!r} is for a continuation (case 3)")
+        for st in case.stage_options[:-1]:
+            for key, val in early_stages.items():
+                st[key] = {**st.get(key, {}), **val} if isinstance(val, dict) else val
     case.solve_options.update(opts)
     outcome = case.run(progress=False, log=None)
     rec = outcome_record(SCENARIO, outcome, options)

@@ -1068,18 +1068,21 @@ def build_kernel_block(t, measure, name, objective=None):
     kernel = IntegralExpectationKernel(measure, integ, z, thetas, times, t.integral_weights(integ),
                                        t.samples[w].points, t.samples[w].weights)
     elim, C = integrators(t, integ, z) if t.kernel_states in ("integrated", "driven") else ({}, None)
-    if elim or (C is not None and t.kernel_states == "driven"):
+    if elim:
         extra = sorted({id(n): n for k in elim for n in walk(elim[k]) if isinstance(n, Var)}.values(),
                        key=lambda c: c._order)
         wrapped = IntegratedStatesKernel(kernel, elim, C, times, extra)
-        if wrapped.n < kernel.n or (t.kernel_states == "driven" and not elim):
+        if wrapped.n < kernel.n:
             kernel = wrapped
-    if t.kernel_states == "driven" and isinstance(kernel, IntegratedStatesKernel) and kernel.kept:
-        found = linear_chain(t, tau, [z[k] for k in kernel.kept])
+    if t.kernel_states == "driven" and C is not None:
+        # the states the (integrated) kernel keeps, formed from the drivers of their
+        # linear ODEs where that takes fewer inputs
+        base = kernel if isinstance(kernel, IntegratedStatesKernel) else IntegratedStatesKernel(kernel, {}, C, times)
+        found = linear_chain(t, tau, [z[k] for k in base.kept]) if base.kept else None
         if found is not None:
             index = {g: i for i, g in enumerate(grid)}
             ends = [index[e] for e in t.elements[tau][1:]]
-            driven = DrivenStatesKernel(kernel, *found, C, times, ends)
+            driven = DrivenStatesKernel(base, *found, C, times, ends)
             if driven.n < kernel.n:
                 kernel = driven
     inputs = []
