@@ -831,9 +831,8 @@ class DrivenStatesKernel:
         self.drivers = list(drivers)
         self.tau = base.inner.integ.parameter
         Ng = len(grid_points)
-        self.C = C
-        self.times = np.asarray(grid_points, dtype=float)
-        self.colloc = np.nonzero(np.any(C != 0.0, axis=0))[0]
+        self.Cc = C[:, base.colloc]  # the integration map's collocation columns, every row
+        self.colloc = base.colloc
         self.ends = np.asarray(ends, dtype=int)  # grid indices of the element ends after t_0
         # each driver's columns: per element (piecewise constant) or per collocation point
         self.driver_points, self._select = [], []
@@ -889,7 +888,7 @@ class DrivenStatesKernel:
     # ------------------------------------------------------------------ the map
     def _coefficient(self, expr):
         """The value of a coefficient expression at the collocation points (Nc,)."""
-        tc = self.times[self.colloc]
+        tc = self.base.times_c
 
         def leaf(n):
             if isinstance(n, Parameter):
@@ -906,8 +905,7 @@ class DrivenStatesKernel:
         key = tuple(float(p.value) for p in self._params)
         if self._map_for is not None and self._map_for[0] == key:
             return self._map_for[1]
-        Ng, m, cols = self.Ng, self.m, self.colloc
-        Cc = self.C[:, cols]
+        Ng, m, cols, Cc = self.Ng, self.m, self.colloc, self.Cc
         A = np.eye(m * Ng)
         B = np.zeros((m * Ng, self.nD + m))
         b = np.zeros(m * Ng)
