@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,inputs,driven,quasi,racetrack,stagecap,win3,win2,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
+        [--sets default,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
         collocated,start100,start090] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
@@ -28,6 +28,8 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   120-750 iterations); ``stages`` in a set holds solve options for those stages;
 - ``win3``, ``win2`` (case 3): the continuation over the ripple windows 0.8, 0.2, 0.1 or
   0.4, 0.1 rad instead of the scenario's ``CONTINUATION`` (0.8, 0.4, 0.2, 0.14, 0.1);
+- ``tf125`` (case 3): the continuation at 1.25 x the flat-floor mission time instead of
+  the scenario's ``CONTINUATION_TIME_FACTOR`` 1.5;
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
   is already good into the interior);
@@ -107,6 +109,7 @@ SETS = {
     "stagecap": {"stages": {"options": {"max_iter": 150}}},
     "win3": {"windows": (0.8, 0.2, 0.1)},
     "win2": {"windows": (0.4, 0.1)},
+    "tf125": {"continuation_time_factor": 1.25},
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},
@@ -136,16 +139,21 @@ def one(name, seed, n_time, n_samples, vehicles, case_name="1", element_s=None):
     options = dict(vehicles=vehicles, n_time=n_time, n_samples=n_samples, seed=seed)
     if element_s is not None:
         options["element_s"] = element_s
+    # the scenario's build reads its CONTINUATION and CONTINUATION_TIME_FACTOR when called
     windows = SETS[name].get("windows")
-    if windows is not None:  # the scenario's build reads its CONTINUATION when called
-        if case_name != "3":
-            raise SystemExit(f"the set {name!r} is for case 3's continuation")
+    factor = SETS[name].get("continuation_time_factor")
+    if (windows is not None or factor is not None) and case_name != "3":
+        raise SystemExit(f"the set {name!r} is for case 3's continuation")
+    if windows is not None:
         scenario.CONTINUATION = tuple(windows)
+    if factor is not None:
+        scenario.CONTINUATION_TIME_FACTOR = float(factor)
     case = scenario.build(case_name, **options)
     if case.mission.risk != RISK:
         raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
     opts = dict(SETS[name])
     opts.pop("windows", None)
+    opts.pop("continuation_time_factor", None)
     changes = opts.pop("mission", None)  # SearchMission attributes, on every stage
     sweep = opts.pop("start_sweep", None)  # the first solve's time / the sweep-width time
     if sweep is not None:
