@@ -42,8 +42,11 @@ PAPER = {
 CONTINUATION = (0.8, 0.4, 0.2, 0.14, 0.1)
 #: Case 3's continuation runs at this multiple of the flat-floor estimate of the mission
 #: time (SearchMission.initial_mission_time): long enough that the narrow window's risk
-#: is met with room to spare, so that the last stage's 'shorten' cuts it down.
-CONTINUATION_TIME_FACTOR = 1.5
+#: is met with room to spare, so that the last stage's 'shorten' cuts it down. 1.25
+#: since 2026-12-18 (1.5 before): one vehicle, four seeds, missions 2916.23 s (sd 33.41)
+#: against 2981.27 s (sd 273.22) in 33 % less compute; two vehicles, two seeds, 1.9 %
+#: shorter for the same compute (README, case 3; benchmarks/solve_options.py --sets tf125).
+CONTINUATION_TIME_FACTOR = 1.25
 
 
 #: Turn-rate bound (deg/s). The paper gives none; without one the optimiser spins a
