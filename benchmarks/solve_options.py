@@ -29,8 +29,8 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``win3``, ``win2`` (case 3): the continuation over the ripple windows 0.8, 0.2, 0.1 or
   0.4, 0.1 rad instead of the scenario's ``CONTINUATION`` (0.8, 0.4, 0.2, 0.14, 0.1);
 - ``tf110``, ``tf125``, ``tf150`` (case 3): the continuation at 1.1, 1.25 or 1.5 x the
-  flat-floor mission time (the scenario's ``CONTINUATION_TIME_FACTOR``: 1.5 until 2026-12-18, 1.25
-  since);
+  flat-floor mission time (the scenario's ``CONTINUATION_TIME_FACTOR``: 1.5 until
+  2026-12-18, 1.1 since);
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
   is already good into the interior);

@@ -42,11 +42,13 @@ PAPER = {
 CONTINUATION = (0.8, 0.4, 0.2, 0.14, 0.1)
 #: Case 3's continuation runs at this multiple of the flat-floor estimate of the mission
 #: time (SearchMission.initial_mission_time): long enough that the narrow window's risk
-#: is met with room to spare, so that the last stage's 'shorten' cuts it down. 1.25
-#: since 2026-12-18 (1.5 before): one vehicle, four seeds, missions 2916.23 s (sd 33.41)
-#: against 2981.27 s (sd 273.22) in 33 % less compute; two vehicles, two seeds, 1.9 %
-#: shorter for the same compute (README, case 3; benchmarks/solve_options.py --sets tf125).
-CONTINUATION_TIME_FACTOR = 1.25
+#: is met with room to spare, so that the last stage's 'shorten' cuts it down. 1.1
+#: since 2026-12-18 (1.5 before): one vehicle, four seeds, missions 2904.54 s (sd 41.95)
+#: against 2981.27 s (sd 273.22) at 1.5 and 2916.23 s at 1.25, in 85.4 s of compute
+#: against 170.0-174.4 and 116.0 s; two vehicles, two seeds, 1530.70 s against 1623.50
+#: and 1592.79 s in 108.1 s against 157.8 and 157.9 s (README, case 3;
+#: benchmarks/solve_options.py --sets tf110,tf125,tf150).
+CONTINUATION_TIME_FACTOR = 1.1
 
 
 #: Turn-rate bound (deg/s). The paper gives none; without one the optimiser spins a
