@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,tf150,tf110,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
+        [--sets default,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,tf150,tf110,tf100,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
         collocated,start100,start090] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
@@ -28,8 +28,8 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   120-750 iterations); ``stages`` in a set holds solve options for those stages;
 - ``win3``, ``win2`` (case 3): the continuation over the ripple windows 0.8, 0.2, 0.1 or
   0.4, 0.1 rad instead of the scenario's ``CONTINUATION`` (0.8, 0.4, 0.2, 0.14, 0.1);
-- ``tf110``, ``tf125``, ``tf150`` (case 3): the continuation at 1.1, 1.25 or 1.5 x the
-  flat-floor mission time (the scenario's ``CONTINUATION_TIME_FACTOR``: 1.5 until
+- ``tf100``, ``tf110``, ``tf125``, ``tf150`` (case 3): the continuation at 1.0, 1.1, 1.25
+  or 1.5 x the flat-floor mission time (the scenario's ``CONTINUATION_TIME_FACTOR``: 1.5 until
   2026-12-18, 1.1 since);
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
@@ -113,6 +113,7 @@ SETS = {
     "tf125": {"continuation_time_factor": 1.25},
     "tf150": {"continuation_time_factor": 1.5},
     "tf110": {"continuation_time_factor": 1.1},
+    "tf100": {"continuation_time_factor": 1.0},
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},
