@@ -27,7 +27,8 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   the last (each a start for the next; they converge to in-sample risks near 0 in
   120-750 iterations); ``stages`` in a set holds solve options for those stages;
 - ``win3``, ``win2`` (case 3): the continuation over the ripple windows 0.8, 0.2, 0.1 or
-  0.4, 0.1 rad instead of the scenario's ``CONTINUATION`` (0.8, 0.4, 0.2, 0.14, 0.1);
+  0.4, 0.1 rad instead of the scenario's ``CONTINUATION`` (0.8, 0.4, 0.2, 0.14, 0.1;
+  its ``build(windows=...)``, as ``time_factor`` below);
 - ``tf100``, ``tf110``, ``tf125``, ``tf150`` (case 3): the continuation at 1.0, 1.1, 1.25
   or 1.5 x the flat-floor mission time (the scenario's ``CONTINUATION_TIME_FACTOR``: 1.5 until
   2026-12-18, 1.1 since);
@@ -110,10 +111,10 @@ SETS = {
     "stagecap": {"stages": {"options": {"max_iter": 150}}},
     "win3": {"windows": (0.8, 0.2, 0.1)},
     "win2": {"windows": (0.4, 0.1)},
-    "tf125": {"continuation_time_factor": 1.25},
-    "tf150": {"continuation_time_factor": 1.5},
-    "tf110": {"continuation_time_factor": 1.1},
-    "tf100": {"continuation_time_factor": 1.0},
+    "tf125": {"time_factor": 1.25},
+    "tf150": {"time_factor": 1.5},
+    "tf110": {"time_factor": 1.1},
+    "tf100": {"time_factor": 1.0},
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},
@@ -143,21 +144,13 @@ def one(name, seed, n_time, n_samples, vehicles, case_name="1", element_s=None):
     options = dict(vehicles=vehicles, n_time=n_time, n_samples=n_samples, seed=seed)
     if element_s is not None:
         options["element_s"] = element_s
-    # the scenario's build reads its CONTINUATION and CONTINUATION_TIME_FACTOR when called
-    windows = SETS[name].get("windows")
-    factor = SETS[name].get("continuation_time_factor")
-    if (windows is not None or factor is not None) and case_name != "3":
+    opts = dict(SETS[name])
+    continuation = {k: opts.pop(k) for k in ("windows", "time_factor") if k in opts}
+    if continuation and case_name != "3":
         raise SystemExit(f"the set {name!r} is for case 3's continuation")
-    if windows is not None:
-        scenario.CONTINUATION = tuple(windows)
-    if factor is not None:
-        scenario.CONTINUATION_TIME_FACTOR = float(factor)
-    case = scenario.build(case_name, **options)
+    case = scenario.build(case_name, **options, **continuation)
     if case.mission.risk != RISK:
         raise SystemExit(f"the scenario asks for risk {case.mission.risk}, this script for {RISK}")
-    opts = dict(SETS[name])
-    opts.pop("windows", None)
-    opts.pop("continuation_time_factor", None)
     changes = opts.pop("mission", None)  # SearchMission attributes, on every stage
     sweep = opts.pop("start_sweep", None)  # the first solve's time / the sweep-width time
     if sweep is not None:

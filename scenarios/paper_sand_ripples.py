@@ -75,7 +75,9 @@ def mission(vehicles=1, seafloor=None, label="", exposure_nodes="scheme"):
 
 def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorten",
           max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None,
-          kernel_states=None):
+          kernel_states=None, windows=None, time_factor=None):
+    # case 3's continuation: ripple ``windows`` (rad, wide to narrow) and ``time_factor``
+    # (x the flat-floor time), default CONTINUATION and CONTINUATION_TIME_FACTOR
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
     # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
@@ -98,6 +100,7 @@ def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorte
         # the widest window from the spiral at a long mission time, one warm-started
         # solve per narrower window at that time, the paper's 0.1 rad searching the time
         stages = [mission(vehicles, paper_seafloor(window_rad=w), label=f"ripple window {w} rad", **nodes)
-                  for w in CONTINUATION]
-        return continuation_case("3", CASES["3"], stages, options, CONTINUATION_TIME_FACTOR, ref)
+                  for w in (CONTINUATION if windows is None else windows)]
+        factor = CONTINUATION_TIME_FACTOR if time_factor is None else time_factor
+        return continuation_case("3", CASES["3"], stages, options, factor, ref)
     raise KeyError(case)

@@ -481,6 +481,19 @@ def test_scenario_build_passes_kernel_states_to_every_solve_only_when_given(path
             assert solved.solve_options.get("kernel_states") == given
 
 
+def test_paper_scenario_case_3_continuation_windows_and_time_factor():
+    """Case 3's continuation: the scenario's windows at its time factor by default, or
+    the ones given to build."""
+    sc = load_scenario(SCENARIO)
+    default, given = sc.build("3"), sc.build("3", windows=(0.4, 0.1), time_factor=1.5)
+    flat = default.stages[0].initial_mission_time()
+    assert [st.stage_label for st in default.stages] == [f"ripple window {w} rad" for w in sc.CONTINUATION]
+    assert default.stage_options[0]["start_time_s"] == pytest.approx(sc.CONTINUATION_TIME_FACTOR * flat)
+    assert [st.stage_label for st in given.stages] == ["ripple window 0.4 rad", "ripple window 0.1 rad"]
+    assert given.stage_options[0]["start_time_s"] == pytest.approx(1.5 * flat)
+    assert sc.CONTINUATION_TIME_FACTOR == 1.1
+
+
 @pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
 def test_scenario_build_puts_element_s_in_every_solve_option_only_when_given(path):
     sc = load_scenario(path)
