@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,tf150,tf110,tf100,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
+        [--sets default,noretarget,cutfinish,rt70,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,tf150,tf110,tf100,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
         collocated,start100,start090] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
@@ -12,6 +12,11 @@ risk; a few of them wander for hundreds of iterations to a worse local minimum, 
 last steps shorten the mission by well under 1 % each. The option sets (``SETS``):
 
 - ``default``: the solve's defaults;
+- ``noretarget``: ``retarget`` None and ``finish`` 'cut' (the defaults before
+  2026-12-18: plans judged by their in-sample risk within a pass, the validation only at
+  the pass's end, a meeting round when it misses); ``cutfinish``: ``finish`` 'cut'
+  alone; ``rt70``: ``retarget`` 0.7 (the plans from 70 % of the asked in-sample risk up
+  validated, not from 50 %);
 - ``inputs``: ``kernel_states`` 'inputs' (x, y and the heading of each vehicle all risk
   kernel inputs at every time point: three inputs per vehicle and time point instead of
   the default 'integrated''s one; the default before 2026-12-17);
@@ -39,14 +44,14 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   ones take 30-250 iterations; one that hits the cap counts as missing the risk, so the
   next cut is halved);
 - ``tol1pct``: ``time_tol`` 0.01 (stop shortening once a cut gains under 1 %, not 0.5 %);
-- ``early``: ``early_stop`` 0.85 (in a pass that a meeting round may follow, each
+- ``early``: ``early_stop`` 0.85 and ``retarget`` None (in a pass that a meeting round may follow, each
   accepted plan at 85 % of the asked risk or more is validated; the first that misses
   10 % on fresh samples stops the pass, and the next meeting round starts at once;
   before 2026-12-18 only the first such plan was validated);
-- ``early70``: ``early_stop`` 0.7;
+- ``early70``: ``early_stop`` 0.7 (and ``retarget`` None);
 - ``dvars``, ``dvars85``, ``dvars70``: ``eliminate_derivatives`` False (the derivative
   values IPOPT variables with their discretisation equations, the form before
-  2026-12-18), alone and with ``early_stop`` 0.85 and 0.7;
+  2026-12-18), alone and with ``early_stop`` 0.85 and 0.7 (``retarget`` None);
 - ``push``: ``warm_options`` = bound pushes of 1e-8 for the solves that start from a
   plan (IPOPT's default 1e-2 moves the start into the interior; see
   ``benchmarks/warm_restart.py``);
@@ -104,6 +109,9 @@ RISK = 0.10
 #: name -> options added to the case's solve_options (SearchMission.solve keywords)
 SETS = {
     "default": {},
+    "noretarget": {"retarget": None, "finish": "cut"},
+    "cutfinish": {"finish": "cut"},
+    "rt70": {"retarget": 0.7},
     "inputs": {"kernel_states": "inputs"},
     "driven": {"kernel_states": "driven"},
     "quasi": {"mission": {"steering": "quasi_steady"}},
@@ -119,11 +127,11 @@ SETS = {
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},
     "tol1pct": {"time_tol": 0.01},
-    "early": {"early_stop": 0.85},
-    "early70": {"early_stop": 0.7},
+    "early": {"early_stop": 0.85, "retarget": None},
+    "early70": {"early_stop": 0.7, "retarget": None},
     "dvars": {"eliminate_derivatives": False},
-    "dvars85": {"eliminate_derivatives": False, "early_stop": 0.85},
-    "dvars70": {"eliminate_derivatives": False, "early_stop": 0.7},
+    "dvars85": {"eliminate_derivatives": False, "early_stop": 0.85, "retarget": None},
+    "dvars70": {"eliminate_derivatives": False, "early_stop": 0.7, "retarget": None},
     "push": {"warm_options": {"bound_push": 1e-8, "bound_frac": 1e-8}},
     "theta1": {"warm_options": {"theta_max_fact": 1.0}},
     "theta01": {"warm_options": {"theta_max_fact": 0.1}},

@@ -170,6 +170,15 @@ MEET = ("tighten", "relax", None)
 #: :meth:`SearchMission.solve`.
 PLAN_STARTS = ("interpolated", "collocated")
 
+#: How a 'shorten' search ends (SearchMission.solve's ``finish``).
+FINISHES = ("cut", "secant")
+
+#: SearchMission.solve's default ``retarget``: plans from half the asked in-sample risk
+#: up are validated within a pass and judged on fresh samples. Since 2026-12-18 (None,
+#: no checks, before): on the paper's cases 25-55 % less compute for missions from 1.2 %
+#: shorter to 4 % longer (README, *Retarget*).
+RETARGET = 0.5
+
 
 #: IPOPT options of every fixed-time solve of :meth:`SearchMission.solve`, under its
 #: ``options`` (which override them).
@@ -444,7 +453,7 @@ class SearchMission:
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
               meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
               early_stop=None, kernel_states="integrated", blas_threads=1, plan_start="interpolated",
-              eliminate_derivatives=True):
+              eliminate_derivatives=True, retarget=RETARGET, finish="secant"):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -538,8 +547,33 @@ class SearchMission:
         they meet R, the pass goes on. The validation of the plan it stops at is the
         pass's own, so only the checks of plans that met R cost an evaluation each
         (before 2026-12-18 only the first such plan was checked). None (default): every
-        pass runs to the end (``benchmarks/solve_options.py --sets default,early``
-        compares them).
+        pass runs to the end (``benchmarks/solve_options.py --sets noretarget,early``
+        compares them; ``early_stop`` needs ``retarget=None``).
+
+        ``retarget`` (default ``RETARGET`` = 0.5; with 'shorten' and validation on):
+        in every pass, each converged plan whose in-sample risk r lies between
+        ``retarget`` x the in-sample risk asked at that point and R is validated at once
+        (as the pass's validation would be, the same seed), accepted when the
+        validation's upper bound u meets R (not by r), and the pass asks R r / u in
+        sample from then on (within [R / 4, R]): the gap between the in-sample and the
+        fresh risk, measured on the pass's own plans, as a ratio; on the paper's case 1
+        (one vehicle, seed 0) log(u / r) stayed within 0.29-0.33 from the pass's second
+        plan on. So a pass ends at a plan that meets R on fresh samples, and the meeting
+        rounds (which also double the samples) are seldom needed; the plan kept is one
+        the validation accepted, whose evaluation is the pass's validation. The
+        missions come out a little longer than with more samples' rounds: on the
+        paper's four optimised cases 25-55 % less compute for missions 1.2 % shorter to
+        4 % longer (README, *Retarget*). None: plans are judged by their in-sample risk
+        and validated at the pass's end (the default before 2026-12-18). Not with
+        ``early_stop`` (give ``retarget=None`` with it).
+
+        ``finish`` (with 'shorten'): 'secant' (default): when the cut of the last plan
+        would shorten it by under ``time_tol`` while its in-sample risk is below
+        (1 - ``risk_band``) x the asked risk, the next time is where the line through
+        the last two accepted plans' (T, log risk) reaches the target (at most 5 %
+        shorter), instead of stopping there: a re-optimised plan's risk at a shorter time
+        is lower than the cut plan's, so cuts stop with room to spare. 'cut': stop
+        there (the default before 2026-12-18).
         """
         if start_time_s is not None and not (isinstance(start_time_s, (int, float))
                                              and self.tf_bounds[0] <= start_time_s <= self.tf_bounds[1]):
@@ -563,13 +597,23 @@ class SearchMission:
         if early_stop is not None and not (isinstance(early_stop, (int, float)) and 0 < early_stop <= 1):
             raise ModelError(f"early_stop = {early_stop!r}: give a fraction of the asked risk in (0, 1], "
                              "e.g. 0.85, or None")
+        if retarget is not None and not (isinstance(retarget, (int, float)) and 0 < retarget <= 1):
+            raise ModelError(f"retarget = {retarget!r}: give a fraction of the asked risk in (0, 1], "
+                             "e.g. 0.5, or None")
+        if finish not in FINISHES:
+            raise ModelError(f"finish {finish!r}: choose one of {', '.join(map(repr, FINISHES))}")
+        if retarget is not None and early_stop is not None:
+            raise ModelError(f"retarget = {retarget!r} and early_stop = {early_stop!r}: choose one, "
+                             "e.g. retarget=None with early_stop (both validate plans within a pass; "
+                             "early_stop ends the pass at a miss, retarget judges plans on fresh "
+                             "samples and lowers the pass's in-sample target; retarget is the default)")
         kw = dict(element_s=float(element_s), n_time=n_time, n_samples=n_samples, seed=seed,
                   time=time, samples=samples, options=options, progress=progress,
                   validation_factor=validation_factor, time_limit=time_limit, check=check,
                   strategy=strategy, risk_band=risk_band, time_tol=time_tol, max_steps=max_steps,
                   log=log, measure_form=measure_form, start_time_s=start_time_s,
                   warm_options=warm_options, kernel_states=kernel_states, blas_threads=blas_threads,
-                  plan_start=plan_start, eliminate_derivatives=eliminate_derivatives)
+                  plan_start=plan_start, eliminate_derivatives=eliminate_derivatives, finish=finish)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -578,8 +622,12 @@ class SearchMission:
         t0 = _time.perf_counter()
 
         def early(k, pass_rule, asked):
-            if not (validate and meet is not None and k < meet_rounds and early_stop is not None
-                    and strategy == "shorten"):
+            if not (validate and meet is not None and strategy == "shorten"):
+                return {}
+            if retarget is not None:
+                check, box = self._retarget_check(k, pass_rule, asked, seed, validation_factor, retarget)
+                return {"retarget_check": check, "early": box}
+            if not (k < meet_rounds and early_stop is not None):
                 return {}
             check, box = self._early_check(k, pass_rule, asked, seed, validation_factor, early_stop)
             return {"early_check": check, "early": box}
@@ -672,9 +720,10 @@ class SearchMission:
         """``res`` (planned on a copy of this mission) as a result of this mission,
         validated on this mission's area and floor with the validation seed of round k
         (or the validation ``early`` already holds for the same solve's results)."""
-        if early and early.get("results") is res.results:
-            res.validation = early["validation"]
-            return res
+        for done, ev in (early or {}).get("checked", []):
+            if done is res.results:
+                res.validation = ev
+                return res
         res.validation = self._validation(res.track, samples.n if samples is not None else n_samples,
                                           seed, validation_factor, k)
         return res
@@ -695,8 +744,28 @@ class SearchMission:
             if not R >= early_at * asked:
                 return None
             ev = self._validation(track, rule.n, seed, validation_factor, k)
-            box.update(results=results, validation=ev)
+            box.setdefault("checked", []).append((results, ev))
             return ev, bool(ev.ci95[1] <= self.risk)
+
+        return check, box
+
+    def _retarget_check(self, k, rule, asked, seed, validation_factor, at):
+        """The retarget check of round k (see :meth:`solve`, ``retarget``): validate a
+        converged plan whose in-sample risk r is at least ``at`` x the risk asked now and
+        at most R, as round k's validation would, and return (validation, the in-sample
+        risk to ask from then on: R r / u, u the validation's upper bound, within
+        [R / 4, R]; whether u <= R). The evaluations land in the returned dict, for the
+        pass's validation."""
+        box = {}
+
+        def check(track, r, results, now):
+            if not at * now <= r <= self.risk:
+                return None
+            ev = self._validation(track, rule.n, seed, validation_factor, k)
+            box.setdefault("checked", []).append((results, ev))
+            u = ev.ci95[1]
+            new = self.risk if not u > 0 else self.risk * r / u
+            return ev, float(min(self.risk, max(0.25 * self.risk, new))), bool(u <= self.risk)
 
         return check, box
 
@@ -716,7 +785,8 @@ class SearchMission:
                     validation_factor=(20, 5), time_limit=None, check=False,
                     strategy="shorten", risk_band=0.03, time_tol=0.005, max_steps=8, log=None,
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
-                    warm_options=None, early_check=None, early=None, kernel_states="integrated",
+                    warm_options=None, early_check=None, early=None, retarget_check=None,
+                    finish="secant", kernel_states="integrated",
                     blas_threads=1, plan_start="interpolated", eliminate_derivatives=True):
         """One pass of :meth:`solve` (no meeting rounds). ``early_check``: see
         :meth:`_shorten`; ``early`` the dict it fills ('results', 'validation'), so that
@@ -752,7 +822,7 @@ class SearchMission:
         elif strategy == "shorten":
             chosen, met, found = self._shorten(kw, samples, warm_start, ws, risk_band, time_tol,
                                                max_steps, history, log, time, plans, first_tf,
-                                               early_check)
+                                               early_check, retarget_check, finish)
         else:
             tf = first_tf
             if isinstance(warm_start, MissionResult):
@@ -794,7 +864,8 @@ class SearchMission:
         return out
 
     def _shorten(self, kw, samples, warm_start, ws, risk_band, time_tol, max_steps,
-                 history, log, time, plans=(), first_tf=None, early_check=None):
+                 history, log, time, plans=(), first_tf=None, early_check=None,
+                 retarget_check=None, finish="secant"):
         """Strategy 'shorten': solve min risk at a mission time T whose plan meets the
         requested risk R; cut that plan where its in-sample risk reaches (1 - band/2) R,
         which is a plan for the shorter time with the same dynamics up to the cut;
@@ -807,9 +878,17 @@ class SearchMission:
         track (stretched to the new time) or the spiral laid for it. ``plans`` are
         (T, track) of earlier passes: the shortest whose in-sample risk here reaches the
         target is cut there and starts the search; should its re-optimisation miss R, the
-        plan is cut half as far, once, before the time grows. Returns (chosen, met, plans
-        found)."""
-        target = self.risk * (1.0 - risk_band / 2)
+        plan is cut half as far, once, before the time grows.
+
+        ``early_check(track, R, results)``: None, or (validation, met); a plan that
+        misses on fresh samples ends the pass. ``retarget_check(track, R, results,
+        asked)``, called on every converged plan: None (the plan is judged by its
+        in-sample risk), or (validation, asked', met): the plan is accepted when
+        ``met`` (on fresh samples), and the in-sample risk asked from then on is asked'
+        (the cuts at (1 - band/2) asked').
+        Returns (chosen, met, plans found)."""
+        asked = self.risk
+        target = asked * (1.0 - risk_band / 2)
         pts = samples.samples(self.area.distribution())
         if isinstance(warm_start, MissionResult):
             tf, guess, start = warm_start.mission_time_s, warm_start.track, None
@@ -825,13 +904,27 @@ class SearchMission:
             if log:
                 log(f"  shorten: starting from an earlier plan cut at T = {cut:.2f} s")
         found = []
+        accepted = []  # (T, in-sample risk) of this pass's accepted plans
         chosen, best_track, best_tf, settled, failed = None, None, None, False, 0
         for step in range(max_steps):
             tf = float(np.clip(tf, *self.tf_bounds))
             model, res, R = self._fixed_time_solve(tf, guess, start, kw, history, log,
                                                    f"shorten step {step + 1}")
             start = None
-            ok = res.success and np.isfinite(R) and R <= self.risk
+            ok = res.success and np.isfinite(R) and R <= asked
+            track, got = None, None
+            if retarget_check is not None and res.success and np.isfinite(R):
+                track = self.track_from(res, model, time)
+                got = retarget_check(track, R, res, asked)
+                if got is not None:
+                    # validated: met on fresh samples is the test, and the ask follows the gap
+                    ev, asked_now, ok = got
+                    if log:
+                        log(f"  shorten: T = {tf:.2f} s validated at {ev.ci95[1]:.4f} (upper bound; "
+                            f"{'meets' if ok else 'misses'} the risk) for {R:.4f} in sample; "
+                            f"asking {asked_now:.4f} in sample from here")
+                    asked = asked_now
+                    target = asked * (1.0 - risk_band / 2)
             if not ok and chosen is None and origin is not None:
                 # the re-optimised cut of an earlier plan missed R: cut that plan half as
                 # far (as a missed cut within a search is retried), once, before growing
@@ -862,8 +955,9 @@ class SearchMission:
                 continue
             failed = 0
             chosen = (model, res)
-            best_track, best_tf = self.track_from(res, model, time), tf
+            best_track, best_tf = (track or self.track_from(res, model, time)), tf
             found.append((tf, best_track))
+            accepted.append((tf, R))
             got = early_check(best_track, R, res) if early_check is not None else None
             if got is not None:
                 ev, met_fresh = got
@@ -874,6 +968,14 @@ class SearchMission:
                     settled = True
                     break
             cut = self.cut_time(best_track, target, pts)
+            if cut >= tf * (1.0 - time_tol) and finish == "secant" and R < (1.0 - risk_band) * asked:
+                step_to = self._secant_time(accepted, target, time_tol)
+                if step_to is not None:
+                    if log:
+                        log(f"  shorten: the cut gains under {100 * time_tol:g} % with the risk "
+                            f"{R:.4f} below {(1.0 - risk_band) * asked:.4f}; the secant of the "
+                            f"accepted plans' log risks over T gives T = {step_to:.2f} s")
+                    cut = step_to
             if cut >= tf * (1.0 - time_tol):
                 settled = True
                 break
@@ -883,6 +985,22 @@ class SearchMission:
         if log and not settled:
             log(f"  shorten: kept T = {best_tf:.2f} s (the shortest plan meeting the risk)")
         return chosen, True, found
+
+    @staticmethod
+    def _secant_time(accepted, target, time_tol, longest_step=0.05):
+        """The mission time at which the line through the last two accepted plans'
+        (T, log risk) reaches log ``target`` (the finish 'secant' of :meth:`_shorten`),
+        at most ``longest_step`` (relative) and at least ``time_tol`` shorter than the
+        last plan's; None when the last two plans do not show the risk rising as the
+        time shrinks."""
+        if len(accepted) < 2:
+            return None
+        (T1, r1), (T2, r2) = accepted[-2], accepted[-1]
+        if not (T2 < T1 and 0 < r1 < r2 < target):
+            return None
+        slope = (math.log(r2) - math.log(r1)) / (T2 - T1)  # < 0
+        new = T2 + (math.log(target) - math.log(r2)) / slope
+        return float(min(T2 * (1.0 - time_tol), max(T2 * (1.0 - longest_step), new)))
 
     def _fixed_time_solve(self, tf, guess, warm, kw, history, log, label):
         """One step of a time strategy: minimise the risk at mission time ``tf`` from

@@ -314,7 +314,7 @@ def test_a_pass_whose_plan_misses_on_fresh_samples_stops_early(monkeypatch, earl
     lines = []
     r = mission.solve(n_time=8, n_samples=32, progress=False, max_steps=4, measure_form="kernel",
                       options={"max_iter": 400}, meet="tighten", meet_rounds=1, log=lines.append,
-                      early_stop=early_stop)
+                      early_stop=early_stop, retarget=None)
     stops = [ln for ln in lines if "a meeting round follows, stopping here" in ln]
     first_pass = lines[:next(i for i, ln in enumerate(lines) if "meet (tighten) round 2" in ln)]
     steps = [ln for ln in first_pass if "shorten step" in ln]
@@ -349,7 +349,7 @@ def test_early_checks_go_on_until_a_plan_misses(monkeypatch):
     lines = []
     r = mission.solve(n_time=8, n_samples=32, progress=False, max_steps=4, measure_form="kernel",
                       options={"max_iter": 400}, meet="tighten", meet_rounds=1, log=lines.append,
-                      early_stop=0.01)
+                      early_stop=0.01, retarget=None)
     first_pass = lines[:next(i for i, ln in enumerate(lines) if "meet (tighten) round 2" in ln)]
     stops = [ln for ln in lines if "a meeting round follows, stopping here" in ln]
     assert len(stops) == 1 and stops[0] in first_pass
@@ -358,6 +358,87 @@ def test_early_checks_go_on_until_a_plan_misses(monkeypatch):
     assert len(calls) >= 2 and calls[0] > calls[1] == r.rounds[0][1]
     assert f"T = {calls[1]:.2f} s validated" in stops[0] and r.rounds[0][3] >= 0.3
     assert calls.count(calls[1]) == 1
+
+
+ASK = re.compile(r"T = ([0-9.]+) s validated at ([0-9.]+) \(upper bound; (meets|misses) the risk\) "
+                 r"for ([0-9.]+) in sample; asking ([0-9.]+) in sample from here")
+
+
+def _asks(lines):
+    return [(float(m[1]), float(m[2]), m[3] == "meets", float(m[4]), float(m[5]))
+            for m in map(ASK.search, lines) if m]
+
+
+def test_retarget_judges_plans_on_fresh_samples_and_follows_the_gap(monkeypatch):
+    """retarget: a converged plan with an in-sample risk r from retarget x the risk asked
+    now up to R is validated (every validation shifted up by 0.05 here); it is accepted
+    when its upper bound u meets R, and the pass asks R r / u in sample from then on; the
+    plan kept is the shortest accepted, its validation the pass's own (not computed
+    twice)."""
+    mission = small_mission()
+    calls = shift_validations(monkeypatch, lambda k: 0.05)
+    lines = []
+    r = mission.solve(n_time=8, n_samples=32, progress=False, max_steps=6, measure_form="kernel",
+                      options={"max_iter": 400}, meet="tighten", meet_rounds=1, log=lines.append,
+                      retarget=0.5)
+    asks = _asks(lines)
+    R = mission.risk
+    assert len(asks) >= 2 and any(not a[2] for a in asks) and any(a[2] for a in asks)
+    for T, u, met, rin, new in asks:
+        assert met == (u <= R + 5e-5)
+        assert new == pytest.approx(min(R, max(0.25 * R, R * rin / u)), abs=2e-4)
+        assert 0.5 * 0.25 * R <= rin <= R + 5e-5  # validated only from retarget x the ask up to R
+    # a plan that misses is not kept: the pass's plan is one that met on fresh samples
+    assert r.risk_met and r.validation.ci95[1] <= R
+    kept = [a for a in asks if abs(a[0] - r.mission_time_s) < 0.006]
+    assert kept and kept[-1][2]
+    assert calls.count(r.mission_time_s) == 1
+    # every shorter plan validated missed, or was cut shorter than the kept one and missed
+    assert all(not met for T, _, met, _, _ in asks if T < r.mission_time_s - 0.006)
+    with pytest.raises(ModelError, match="retarget = 2"):
+        mission.solve(retarget=2)
+    with pytest.raises(ModelError, match="choose one"):
+        mission.solve(retarget=0.5, early_stop=0.7)
+
+
+def test_secant_time_follows_the_log_risk_line_within_limits():
+    f = SearchMission._secant_time
+    # log risk falls by log(2) over 100 s: from 0.05 at T = 900 to the target 0.1 is 100 s
+    assert f([(1000.0, 0.025), (900.0, 0.05)], 0.1, 0.005, longest_step=0.5) == pytest.approx(800.0)
+    # clipped to at most longest_step shorter, at least time_tol shorter
+    assert f([(1000.0, 0.025), (900.0, 0.05)], 0.1, 0.005) == pytest.approx(900.0 * 0.95)
+    assert f([(1000.0, 0.001), (900.0, 0.05)], 0.0501, 0.005) == pytest.approx(900.0 * 0.995)
+    # no line to follow: one plan, a risk not rising as T shrinks, or at the target already
+    assert f([(900.0, 0.05)], 0.1, 0.005) is None
+    assert f([(1000.0, 0.06), (900.0, 0.05)], 0.1, 0.005) is None
+    assert f([(1000.0, 0.05), (900.0, 0.12)], 0.1, 0.005) is None
+
+
+def test_finish_secant_steps_past_a_cut_that_gains_too_little(monkeypatch):
+    """finish='secant': when the cut of the last plan gains under time_tol (made so:
+    every cut returns the plan's own time after the first) while its in-sample risk is
+    below (1 - risk_band) R, the next time is the secant's of the accepted plans."""
+    mission = small_mission()
+    real_cut = SearchMission.cut_time
+    cuts = []
+
+    def stingy(self, track, target, samples):
+        cuts.append(track.mission_time_s)
+        return real_cut(self, track, target, samples) if len(cuts) == 1 else track.mission_time_s
+
+    monkeypatch.setattr(SearchMission, "cut_time", stingy)
+    lines = []
+    r = mission._solve_pass(n_time=8, samples=Sobol(32, seed=0), progress=False, max_steps=3,
+                            validate=False, measure_form="kernel", options={"max_iter": 400},
+                            log=lines.append, finish="secant")
+    h = r.history
+    target = mission.risk * (1.0 - 0.03 / 2)
+    assert len(h) == 3 and h[0][1] < h[1][1] < (1.0 - 0.03) * mission.risk
+    want = SearchMission._secant_time([(h[0][0], h[0][1]), (h[1][0], h[1][1])], target, 0.005)
+    assert want is not None and h[2][0] == pytest.approx(want)
+    assert any(f"gives T = {want:.2f} s" in ln for ln in lines)
+    with pytest.raises(ModelError, match="finish 'end'"):
+        mission.solve(finish="end")
 
 
 def test_a_missed_cut_of_an_earlier_plan_is_cut_half_as_far(monkeypatch):
