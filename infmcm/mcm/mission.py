@@ -885,7 +885,9 @@ class SearchMission:
         asked)``, called on every converged plan: None (the plan is judged by its
         in-sample risk), or (validation, asked', met): the plan is accepted when
         ``met`` (on fresh samples), and the in-sample risk asked from then on is asked'
-        (the cuts at (1 - band/2) asked').
+        (the cuts at (1 - band/2) asked'); a plan that missed on fresh samples only (its
+        in-sample risk met the ask before) does not count towards the two misses that
+        end the search.
         Returns (chosen, met, plans found)."""
         asked = self.risk
         target = asked * (1.0 - risk_band / 2)
@@ -919,6 +921,7 @@ class SearchMission:
                 if got is not None:
                     # validated: met on fresh samples is the test, and the ask follows the gap
                     ev, asked_now, ok = got
+                    in_sample_ok = R <= asked
                     if log:
                         log(f"  shorten: T = {tf:.2f} s validated at {ev.ci95[1]:.4f} (upper bound; "
                             f"{'meets' if ok else 'misses'} the risk) for {R:.4f} in sample; "
@@ -946,7 +949,10 @@ class SearchMission:
                 guess = base_guess
                 continue
             if not ok:
-                failed += 1
+                # a plan that met the ask in sample but missed on fresh samples showed the
+                # ask too high, not the cut too long: it does not count towards stopping
+                if not (got is not None and in_sample_ok):
+                    failed += 1
                 if failed >= 2:
                     break
                 # halve the cut: from the best plan, cut half as far

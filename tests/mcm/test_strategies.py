@@ -401,6 +401,34 @@ def test_retarget_judges_plans_on_fresh_samples_and_follows_the_gap(monkeypatch)
         mission.solve(retarget=0.5, early_stop=0.7)
 
 
+def test_a_plan_missing_only_on_fresh_samples_does_not_end_the_search():
+    """Under retarget, a plan that meets the ask in sample but misses on fresh samples
+    (a stand-in check says so for every plan after the first) does not count towards the
+    two misses that end a search: the cuts are halved on until max_steps. Once the ask has
+    dropped below the plans' in-sample risks (the check's new ask 1e-4), the misses count
+    and the search ends at the second."""
+    from types import SimpleNamespace
+
+    mission = small_mission()
+    for asked_after, steps in ((mission.risk, 5), (1e-4, 4)):
+        seen = []
+
+        def check(track, r, results, now, asked_after=asked_after):
+            seen.append(r)
+            if len(seen) == 1:
+                return None  # the first plan is judged in sample, and kept
+            return SimpleNamespace(ci95=(0.9, 0.95)), asked_after, False
+
+        lines = []
+        r = mission._solve_pass(n_time=8, samples=Sobol(32, seed=0), progress=False, max_steps=5,
+                                validate=False, measure_form="kernel", options={"max_iter": 400},
+                                retarget_check=check, log=lines.append)
+        assert len(r.history) == steps, (asked_after, r.history)
+        assert all(h[2] == "Solve_Succeeded" for h in r.history)  # misses by the check alone
+        assert r.mission_time_s == r.history[0][0]  # the first plan, the only one accepted
+        assert sum("misses the risk" in ln for ln in lines) == steps - 1
+
+
 def test_secant_time_follows_the_log_risk_line_within_limits():
     f = SearchMission._secant_time
     # log risk falls by log(2) over 100 s: from 0.05 at T = 900 to the target 0.1 is 100 s
