@@ -175,8 +175,8 @@ FINISHES = ("cut", "secant")
 
 #: SearchMission.solve's default ``retarget``: plans from half the asked in-sample risk
 #: up are validated within a pass and judged on fresh samples. Since 2026-12-18 (None,
-#: no checks, before): on the paper's cases 25-55 % less compute for missions from 1.2 %
-#: shorter to 4 % longer (README, *Retarget*).
+#: no checks, before): on the paper's four optimised cases 20-44 % less compute for
+#: missions 0.6-3.9 % longer (README, *Search missions*).
 RETARGET = 0.5
 
 
@@ -557,13 +557,14 @@ class SearchMission:
         validation's upper bound u meets R (not by r), and the pass asks R r / u in
         sample from then on (within [R / 4, R]): the gap between the in-sample and the
         fresh risk, measured on the pass's own plans, as a ratio; on the paper's case 1
-        (one vehicle, seed 0) log(u / r) stayed within 0.29-0.33 from the pass's second
+        (one vehicle, seed 0) log(u / r) stayed within 0.27-0.33 from the pass's second
         plan on. So a pass ends at a plan that meets R on fresh samples, and the meeting
         rounds (which also double the samples) are seldom needed; the plan kept is one
         the validation accepted, whose evaluation is the pass's validation. The
         missions come out a little longer than with more samples' rounds: on the
-        paper's four optimised cases 25-55 % less compute for missions 1.2 % shorter to
-        4 % longer (README, *Retarget*). None: plans are judged by their in-sample risk
+        paper's four optimised cases 20-44 % less compute for missions 0.6-3.9 % longer
+        (README, *Search missions*, "Judging plans on fresh samples within a pass",
+        ``benchmarks/pass_gaps.py`` for the gaps). None: plans are judged by their in-sample risk
         and validated at the pass's end (the default before 2026-12-18). Not with
         ``early_stop`` (give ``retarget=None`` with it).
 
