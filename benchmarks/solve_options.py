@@ -1,7 +1,7 @@
 """Options of SearchMission.solve that trade compute for mission time, on the paper's cases 1 and 3, over seeds.
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
-        [--sets default,noretarget,cutfinish,rt70,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,tf150,tf110,tf100,monotone,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
+        [--sets default,noretarget,cutfinish,rt70,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,tf150,tf110,tf100,monotone,mono01first,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
         collocated,start100,start090] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
@@ -40,6 +40,8 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
   is already good into the interior);
+- ``mono01first``: a monotone barrier from mu_init 0.01 for the solves from the spiral
+  (``options``), the default adaptive one for those from a plan (``warm_options``);
 - ``capped``: ``warm_options`` = max_iter 400 for the re-optimisations (the converging
   ones take 30-250 iterations; one that hits the cap counts as missing the risk, so the
   next cut is halved);
@@ -126,6 +128,8 @@ SETS = {
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},
+    "mono01first": {"options": {"mu_strategy": "monotone", "mu_init": 0.01},
+                    "warm_options": {"mu_strategy": "adaptive", "mu_init": 0.1}},
     "tol1pct": {"time_tol": 0.01},
     "early": {"early_stop": 0.85, "retarget": None},
     "early70": {"early_stop": 0.7, "retarget": None},

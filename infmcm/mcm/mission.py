@@ -175,7 +175,7 @@ FINISHES = ("cut", "secant")
 
 #: SearchMission.solve's default ``retarget``: plans from half the asked in-sample risk
 #: up are validated within a pass and judged on fresh samples. Since 2026-12-18 (None,
-#: no checks, before): on the paper's four optimised cases 20-44 % less compute for
+#: no checks, before): on the paper's four optimised cases 20-46 % less compute for
 #: missions 0.6-3.9 % longer (README, *Search missions*).
 RETARGET = 0.5
 
@@ -562,7 +562,7 @@ class SearchMission:
         rounds (which also double the samples) are seldom needed; the plan kept is one
         the validation accepted, whose evaluation is the pass's validation. The
         missions come out a little longer than with more samples' rounds: on the
-        paper's four optimised cases 20-44 % less compute for missions 0.6-3.9 % longer
+        paper's four optimised cases 20-46 % less compute for missions 0.6-3.9 % longer
         (README, *Search missions*, "Judging plans on fresh samples within a pass",
         ``benchmarks/pass_gaps.py`` for the gaps). None: plans are judged by their in-sample risk
         and validated at the pass's end (the default before 2026-12-18). Not with
