@@ -550,7 +550,8 @@ class SearchMission:
         pass runs to the end (``benchmarks/solve_options.py --sets noretarget,early``
         compares them; ``early_stop`` needs ``retarget=None``).
 
-        ``retarget`` (default ``RETARGET`` = 0.5; with 'shorten' and validation on):
+        ``retarget`` (default ``RETARGET`` = 0.5; with 'shorten' and validation on,
+        whatever ``meet``):
         in every pass, each converged plan whose in-sample risk r lies between
         ``retarget`` x the in-sample risk asked at that point and R is validated at once
         (as the pass's validation would be, the same seed), accepted when the
@@ -623,12 +624,12 @@ class SearchMission:
         t0 = _time.perf_counter()
 
         def early(k, pass_rule, asked):
-            if not (validate and meet is not None and strategy == "shorten"):
+            if not (validate and strategy == "shorten"):
                 return {}
             if retarget is not None:
                 check, box = self._retarget_check(k, pass_rule, asked, seed, validation_factor, retarget)
                 return {"retarget_check": check, "early": box}
-            if not (k < meet_rounds and early_stop is not None):
+            if not (meet is not None and k < meet_rounds and early_stop is not None):
                 return {}
             check, box = self._early_check(k, pass_rule, asked, seed, validation_factor, early_stop)
             return {"early_check": check, "early": box}
@@ -789,9 +790,10 @@ class SearchMission:
                     warm_options=None, early_check=None, early=None, retarget_check=None,
                     finish="secant", kernel_states="integrated",
                     blas_threads=1, plan_start="interpolated", eliminate_derivatives=True):
-        """One pass of :meth:`solve` (no meeting rounds). ``early_check``: see
-        :meth:`_shorten`; ``early`` the dict it fills ('results', 'validation'), so that
-        the pass's validation is not computed twice."""
+        """One pass of :meth:`solve` (no meeting rounds). ``early_check``,
+        ``retarget_check``, ``finish``: see :meth:`_shorten`; ``early`` the dict they
+        fill ('checked': (results, validation) pairs), so that the pass's validation is
+        not computed twice."""
         first_tf = self.initial_mission_time() if start_time_s is None else float(start_time_s)
         grid_for = None
         if time is None and n_time is None:

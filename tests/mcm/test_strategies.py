@@ -69,8 +69,10 @@ def test_cumulative_risk_and_cut_time_agree_with_evaluate():
 def test_shorten_descends_in_time_and_meets_the_risk(capsys):
     mission = small_mission()
     lines = []
+    # plans judged in sample (retarget=None; with retarget they are judged on fresh samples)
     r = mission.solve(n_time=12, n_samples=64, strategy="shorten", progress=False, log=lines.append,
-                      max_steps=4, options={"max_iter": 800}, measure_form="kernel", meet=None)
+                      max_steps=4, options={"max_iter": 800}, measure_form="kernel", meet=None,
+                      retarget=None, finish="cut")
     assert r.results.success and r.converged
     assert r.risk_in_sample <= mission.risk + 1e-9
     times = [t for t, risk, status, _ in r.history]
@@ -395,6 +397,12 @@ def test_retarget_judges_plans_on_fresh_samples_and_follows_the_gap(monkeypatch)
     assert calls.count(r.mission_time_s) == 1
     # every shorter plan validated missed, or was cut shorter than the kept one and missed
     assert all(not met for T, _, met, _, _ in asks if T < r.mission_time_s - 0.006)
+    # without meeting rounds too: the one pass judges its plans on fresh samples
+    lines = []
+    one = mission.solve(n_time=8, n_samples=32, progress=False, max_steps=6, measure_form="kernel",
+                        options={"max_iter": 400}, meet=None, log=lines.append, retarget=0.5)
+    assert _asks(lines) and len(one.rounds) == 1 and "meet (" not in "".join(lines)
+    assert one.validation.ci95[1] <= R or not any(a[2] for a in _asks(lines))
     with pytest.raises(ModelError, match="retarget = 2"):
         mission.solve(retarget=2)
     with pytest.raises(ModelError, match="choose one"):
