@@ -4,7 +4,7 @@
     infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N | --element-s S]
                [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
-               [--meet tighten|relax|none] [--rule sobol|halton|lattice|mc]
+               [--meet tighten|relax|none] [--retarget F|none] [--rule sobol|halton|lattice|mc]
                [--out DIR] [--json FILE] [--quiet]
 
 ``run`` solves (or evaluates) one case, prints a results table like the paper's, writes
@@ -67,6 +67,18 @@ def _positive(text):
     return v
 
 
+def _retarget(text):
+    if text == "none":
+        return text
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text} is neither a fraction in (0, 1] nor 'none'") from None
+    if not 0 < v <= 1:
+        raise argparse.ArgumentTypeError(f"{text} is not a fraction in (0, 1] (or 'none')")
+    return v
+
+
 def _seconds(text):
     try:
         v = float(text)
@@ -105,6 +117,11 @@ def _parser():
                      help="how the minimum time is found (SearchMission.solve)")
     run.add_argument("--meet", choices=("tighten", "relax", "none"),
                      help="how the plan is made to meet the risk on fresh samples (SearchMission.solve)")
+    run.add_argument("--retarget", type=_retarget,
+                     help="judge plans on fresh samples within a pass from this fraction of the asked "
+                          "in-sample risk up (SearchMission.solve(retarget=...), default "
+                          "infmcm.mcm.mission.RETARGET), or 'none': by their in-sample risk, "
+                          "validated at the pass's end")
     run.add_argument("--rule", choices=tuple(RULES),
                      help="sample rule of the optimisation (infmcm.sampling.RULES; default: the "
                           "scenario's, scrambled Sobol' for the bundled ones); lattice needs "
@@ -269,10 +286,11 @@ def main(argv=None) -> int:
                                      ("kernel_states", args.kernel_states),
                                      ("n_samples", args.n_samples), ("seed", args.seed),
                                      ("strategy", args.strategy), ("meet", args.meet),
-                                     ("rule", args.rule))
+                                     ("retarget", args.retarget), ("rule", args.rule))
                    if v is not None}
-        if options.get("meet") == "none":
-            options["meet"] = None
+        for key in ("meet", "retarget"):
+            if options.get(key) == "none":
+                options[key] = None
         case = build_case(scenario, args.scenario, args.case, options)
         outcome = case.run(progress=not args.quiet, log=None if args.quiet else print)
         rec = outcome_record(args.scenario, outcome, options)

@@ -324,6 +324,9 @@ def test_parser_accepts_the_rules_and_exposure_nodes():
     for name in ("integrated", "driven", "inputs"):
         assert parse(["run", SCENARIO, "--case", "1", "--kernel-states", name]).kernel_states == name
     assert parse(["run", SCENARIO, "--case", "1"]).kernel_states is None
+    assert parse(["run", SCENARIO, "--case", "1", "--retarget", "0.7"]).retarget == 0.7
+    assert parse(["run", SCENARIO, "--case", "1", "--retarget", "none"]).retarget == "none"
+    assert parse(["run", SCENARIO, "--case", "1"]).retarget is None
 
 
 @pytest.mark.parametrize("flag, bad, choices", [
@@ -345,6 +348,8 @@ def test_a_bad_choice_exits_2_naming_the_flag_and_the_choices(flag, bad, choices
     (["--element-s", "60"], {"element_s": 60.0}),
     (["--exposure-nodes", "ends"], {"exposure_nodes": "ends"}),
     (["--kernel-states", "inputs"], {"kernel_states": "inputs"}),
+    (["--retarget", "none"], {"retarget": None}),
+    (["--retarget", "0.7"], {"retarget": 0.7}),
     ([], {}),  # not given: not passed, the scenario's default holds
 ])
 def test_cli_passes_the_rule_to_build_only_when_given(argv, options, monkeypatch, capsys):
@@ -479,6 +484,28 @@ def test_scenario_build_passes_kernel_states_to_every_solve_only_when_given(path
             case = sc.build(case_name, **({} if given is None else {"kernel_states": given}))
             solved = case.track_of if case.track_of is not None else case
             assert solved.solve_options.get("kernel_states") == given
+
+
+@pytest.mark.parametrize("bad", ["0", "1.5", "half"])
+def test_a_bad_retarget_exits_2_naming_the_flag(bad, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", SCENARIO, "--case", "1", "--retarget", bad])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--retarget" in err and "(0, 1]" in err and "'none'" in err
+
+
+@pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
+def test_scenario_build_passes_retarget_to_every_solve_only_when_given(path):
+    sc = load_scenario(path)
+    for case_name in sc.CASES:
+        for given in ("default", None, 0.7):
+            case = sc.build(case_name, **({} if given == "default" else {"retarget": given}))
+            solved = case.track_of if case.track_of is not None else case
+            if given == "default":
+                assert "retarget" not in solved.solve_options
+            else:
+                assert solved.solve_options["retarget"] == given
 
 
 def test_paper_scenario_case_3_continuation_windows_and_time_factor():
