@@ -477,13 +477,16 @@ def test_scenario_build_sets_exposure_nodes_on_every_stage(path):
 
 
 @pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
-def test_scenario_build_passes_kernel_states_to_every_solve_only_when_given(path):
+@pytest.mark.parametrize("key, given", [("kernel_states", "inputs"), ("retarget", None), ("retarget", 0.7)])
+def test_scenario_build_passes_solve_options_to_every_solve_only_when_given(path, key, given):
     sc = load_scenario(path)
     for case_name in sc.CASES:
-        for given in (None, "inputs"):
-            case = sc.build(case_name, **({} if given is None else {"kernel_states": given}))
+        default, passed = sc.build(case_name), sc.build(case_name, **{key: given})
+        for case, present in ((default, False), (passed, True)):
             solved = case.track_of if case.track_of is not None else case
-            assert solved.solve_options.get("kernel_states") == given
+            assert (key in solved.solve_options) == present
+            if present:
+                assert solved.solve_options[key] == given
 
 
 @pytest.mark.parametrize("bad", ["0", "1.5", "half"])
@@ -493,19 +496,6 @@ def test_a_bad_retarget_exits_2_naming_the_flag(bad, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "--retarget" in err and "(0, 1]" in err and "'none'" in err
-
-
-@pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
-def test_scenario_build_passes_retarget_to_every_solve_only_when_given(path):
-    sc = load_scenario(path)
-    for case_name in sc.CASES:
-        for given in ("default", None, 0.7):
-            case = sc.build(case_name, **({} if given == "default" else {"retarget": given}))
-            solved = case.track_of if case.track_of is not None else case
-            if given == "default":
-                assert "retarget" not in solved.solve_options
-            else:
-                assert solved.solve_options["retarget"] == given
 
 
 def test_paper_scenario_case_3_continuation_windows_and_time_factor():
