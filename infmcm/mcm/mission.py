@@ -967,9 +967,9 @@ class SearchMission:
             best_track, best_tf = (track or self.track_from(res, model, time)), tf
             found.append((tf, best_track))
             accepted.append((tf, R))
-            got = early_check(best_track, R, res) if early_check is not None else None
-            if got is not None:
-                ev, met_fresh = got
+            early_got = early_check(best_track, R, res) if early_check is not None else None
+            if early_got is not None:
+                ev, met_fresh = early_got
                 if not met_fresh:
                     if log:
                         log(f"  shorten: T = {tf:.2f} s validated at {ev.ci95[1]:.4f} (upper bound) "
