@@ -13,7 +13,10 @@ with a held rudder (115 points, as a solved plan of that length has), this times
   closed form piece by piece, the positions by Gauss-Legendre), and the largest state
   difference of each against DOP853 at rtol 1e-12;
 - ``SearchMission.evaluate`` (the validation: re-simulation, then the risk on
-  ``--n-samples`` fresh scrambled Sobol' samples) on one thread and on two.
+  ``--n-samples`` fresh scrambled Sobol' samples) with each backend ('numpy': the
+  exposure rate on numpy arrays; 'compiled', the default: the same expression compiled
+  by ``GridValues``; the best of the repeats leaves out its first compile) on one thread
+  and on two.
 
 Not part of the test run (about 30 s).
 """
@@ -65,11 +68,13 @@ def main(argv=None):
     for name, out, s in (("DOP853 (simulate)", old, s_old), ("closed form (simulate_held)", new, s_new)):
         err = np.abs(out - ref).max(axis=1)
         print(f"{name:<34} {s:>8.3f} {err[0]:>16.2e} {err[1]:>16.2e}")
-    print(f"\n{'validation (evaluate)':<34} {'seconds':>8} {'risk':>12}")
-    for threads in (1, 2):
-        ev, s = best(lambda: mission.evaluate(track, n_samples=args.n_samples, n_time=args.n_time,
-                                              seed=3, threads=threads), args.repeats)
-        print(f"{f'{ev.n_samples} samples, {threads} thread(s)':<34} {s:>8.3f} {ev.risk:>12.8f}")
+    print(f"\n{'validation (evaluate)':<44} {'seconds':>8} {'risk':>12}")
+    for backend in ("numpy", "compiled"):
+        for threads in (1, 2):
+            ev, s = best(lambda: mission.evaluate(track, n_samples=args.n_samples, n_time=args.n_time,
+                                                  seed=3, threads=threads, backend=backend), args.repeats)
+            print(f"{f'{backend}, {ev.n_samples} samples, {threads} thread(s)':<44} {s:>8.3f} "
+                  f"{ev.risk:>12.8f}")
     return 0
 
 

@@ -292,16 +292,20 @@ class SearchMission:
     def heading_bounds(self, v: NomotoVehicle):
         return (v.heading0 - self.heading_bound, v.heading0 + self.heading_bound)
 
-    def exposure_rate(self, states, wx, wy, seafloor=None):
+    def exposure_rate(self, states, wx, wy, seafloor=None, heading_bounds=None):
         """sum_v gamma_v: DSL expressions or numpy arrays alike. ``states`` is a list
         of (x, y, psi, ripple_terms) per vehicle, ripple_terms the lifted ripple factors
-        of that vehicle, one per zone, or None to compute them from psi."""
+        of that vehicle, one per zone, or None to compute them from psi.
+        ``heading_bounds``: (psi_min, psi_max) per vehicle for the ripple's terms
+        (default :meth:`heading_bounds`; numeric headings extend them to their values)."""
         floor = self.seafloor if seafloor is None else seafloor
+        if heading_bounds is None:
+            heading_bounds = [self.heading_bounds(v) for v in self.vehicles]
         total = 0.0
-        for v, (x, y, psi, ripple_terms) in zip(self.vehicles, states):
+        for v, (x, y, psi, ripple_terms), hb in zip(self.vehicles, states, heading_bounds):
             g = self.sensor.rate(x, y, psi, wx, wy)
             if floor.zones:
-                g = g * floor.dom(wx, wy, psi, self.heading_bounds(v), ripples=ripple_terms)
+                g = g * floor.dom(wx, wy, psi, hb, ripples=ripple_terms)
             total = total + g
         return total
 
@@ -1193,10 +1197,17 @@ class SearchMission:
         return Track(t, states, track.mission_time_s, rudder_hold="linear")
 
     def evaluate(self, track: Track, seafloor=None, n_samples=4000, n_time=1000, seed=1,
-                 rule=None, replicates=None, simulate=True, chunk=2000, threads=None) -> Evaluation:
-        """Residual risk of ``track`` on ``seafloor`` (default: the mission's), by numpy:
-        the vehicles are re-simulated under the track's rudder on ``n_time`` points, the
+                 rule=None, replicates=None, simulate=True, chunk=2000, threads=None,
+                 backend=None) -> Evaluation:
+        """Residual risk of ``track`` on ``seafloor`` (default: the mission's): the
+        vehicles are re-simulated under the track's rudder on ``n_time`` points, the
         exposure integrated by the trapezoidal rule, the risk averaged over fresh samples.
+
+        ``backend``: 'compiled' (the default where numba imports) evaluates the exposure
+        rate, the same expression the optimiser's model holds, compiled by
+        :class:`~infmcm.transcribe.grid_values.GridValues` (the paper's case 1, 585 time
+        points x 16384 samples: see ``benchmarks/validation_cost.py``); 'numpy' evaluates
+        :meth:`exposure_rate` on numpy arrays. Both give the same risk up to rounding.
 
         The samples, by default: ``replicates`` (8) independent scrambles of a Sobol'
         rule of 2^k points each, at least ``n_samples`` in all. A given ``rule`` is used
@@ -1205,9 +1216,16 @@ class SearchMission:
         QMC, where the i.i.d. formula is not). ``replicates=1`` with a Monte Carlo rule
         gives the i.i.d. error instead; a non-random rule (FixedSamples) gets no error.
         The samples are evaluated in chunks of ``chunk`` on ``threads`` threads (default:
-        the machine's cores; numpy releases the GIL in its array operations), each chunk
-        the same arithmetic whatever the threads."""
+        the machine's cores; numpy releases the GIL in its array operations; the compiled
+        backend runs its loop over the time points on as many of numba's threads), each
+        chunk the same arithmetic whatever the threads."""
         t0 = _time.perf_counter()
+        from ..transcribe.grid_values import GridValues
+
+        if backend is None:
+            backend = "compiled" if GridValues.available() else "numpy"
+        if backend not in ("compiled", "numpy"):
+            raise ModelError(f"evaluate: backend = {backend!r}; choose 'compiled' or 'numpy'")
         fine = self.simulate(track, n_time) if simulate else track
         k = (8 if rule is None else 1) if replicates is None else int(replicates)
         if k < 1:
@@ -1234,7 +1252,15 @@ class SearchMission:
             g = self.exposure_rate(states, pts[:, 0][None, :], pts[:, 1][None, :], seafloor=floor)
             return np.trapezoid(g, t, axis=0)
 
-        if threads > 1 and len(parts) > 1:
+        if backend == "compiled":
+            values, Z = self._exposure_values(floor, fine)
+            dt = np.diff(t)
+            q = np.zeros(len(t))  # the trapezoidal rule's weights on the fine grid
+            q[:-1] += 0.5 * dt
+            q[1:] += 0.5 * dt
+            done = [values.integrals(Z, sets[i].points[a:a + chunk], q, chunk=chunk, threads=threads)
+                    for i, a in parts]
+        elif threads > 1 and len(parts) > 1:
             from concurrent.futures import ThreadPoolExecutor
 
             with ThreadPoolExecutor(max_workers=min(threads, len(parts))) as pool:
@@ -1269,6 +1295,26 @@ class SearchMission:
         return Evaluation(risk, stderr, (risk - half, risk + half), n_all, len(t),
                           getattr(rule, "seed", -1), _time.perf_counter() - t0, per,
                           f"{len(rules)} x {rule.describe()}")
+
+    def _exposure_values(self, floor, track):
+        """(GridValues of the fleet's exposure rate on ``floor``, the track's states as its
+        Z: columns x, y, psi of each vehicle in turn)."""
+        from ..transcribe.grid_values import GridValues
+
+        m = InfiniteModel("exposure")
+        m.tau = InfiniteParameter(Interval(0.0, 1.0))
+        m.w = RandomParameter(self.area.distribution())
+        z, states, bounds = [], [], []
+        for k, (v, st) in enumerate(zip(self.vehicles, track.states), start=1):
+            x, y, psi = (m.add(f"{s}{k}", InfiniteVar(m.tau)) for s in ("x", "y", "psi"))
+            z += [x, y, psi]
+            states.append((x, y, psi, None))
+            # the ripple's terms cover the track's own headings too, as numpy's do
+            lo, hi = self.heading_bounds(v)
+            bounds.append((min(lo, float(np.min(st["psi"]))), max(hi, float(np.max(st["psi"])))))
+        rate = self.exposure_rate(states, m.w[0], m.w[1], seafloor=floor, heading_bounds=bounds)
+        Z = np.column_stack([st[key] for st in track.states for key in ("x", "y", "psi")])
+        return GridValues(rate, z, m.w), Z
 
     def with_seafloor(self, seafloor) -> "SearchMission":
         return self._copy(seafloor=seafloor)

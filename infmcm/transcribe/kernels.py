@@ -264,6 +264,20 @@ class IntegralExpectationKernel:
                 G[:, N * Kz + k - Kz] = self.q @ gg[p]
         return G
 
+    def _grad_compact(self, gg, fI):
+        """G^T fI (n,) from the compact gradient of the compiled integrand, without G:
+        G[j, i Kz + k] = q_i gg[p, i, j] over the infinite variable k, and q^T gg[p] in a
+        finite variable's column."""
+        N, Kz = self.N, self.Kz
+        out = np.zeros(self.n)
+        gf = gg @ fI  # (len(GKEYS), N)
+        for p, k in enumerate(self._compiled[0].GKEYS):
+            if k < Kz:
+                out[k: N * Kz: Kz] += self.q * gf[p]
+            else:
+                out[N * Kz + k - Kz] += self.q @ gf[p]
+        return out
+
     def _integrand(self, zvals, theta, pts):
         """gv (N, M), gg (K, N, M), gh (K, K, N, M) or None: the integrand's jets (numpy)."""
         N, K, M = self.N, self.Kz + self.nth, len(pts)
@@ -373,13 +387,16 @@ class IntegralExpectationKernel:
             R += float(pw @ np.broadcast_to(fj.v, (len(pw),)))
         return R
 
-    def evaluate(self, u, project=None):
+    def evaluate(self, u, project=None, project_gradients=None):
         """(R, gradient (n,), Hessian (n, n)) at inputs u = (z by time then variable, theta).
 
         ``project``: a matrix P (n, m); the Hessian returned is then P^T H P (m, m),
         assembled in the m columns (the dense part as (G P)^T D (G P), the block-diagonal
         part block by block) without forming H; the gradient stays the one over u.
-        Projected results are not cached."""
+        ``project_gradients`` (numba backend, with ``project``): a callable giving G P
+        (M, m) from the chunk's compact integrand gradients gg (len(GKEYS), N, M), for a
+        P whose structure it knows (:class:`IntegratedStatesKernel`): G (M, n) itself
+        is then never formed. Projected results are not cached."""
         u = np.asarray(u, dtype=float)
         if project is None and self._u is not None and np.array_equal(u, self._u):
             return self._cache
@@ -419,18 +436,22 @@ class IntegralExpectationKernel:
             fg = np.broadcast_to(fgd, (KF, M))
             fh = np.broadcast_to(fhd, (KF, KF, M))
             R += float(pw @ fv)
-            # G: dE_j/du, (M, n)
-            if numba:
-                G = self._G_compact(gg, M)
-            else:
-                G = np.empty((M, n))
-                G[:, : N * Kz] = (self.q[None, :, None] * np.transpose(gg[:Kz], (2, 1, 0))).reshape(M, N * Kz)
-                G[:, N * Kz:] = np.einsum("i,kij->jk", self.q, gg[Kz:]) if nth else np.zeros((M, 0))
             fI = pw * fg[0]
-            grad += G.T @ fI
+            if numba and P is not None and project_gradients is not None:
+                grad += self._grad_compact(gg, fI)
+                GP = project_gradients(gg)
+            else:
+                # G: dE_j/du, (M, n)
+                if numba:
+                    G = self._G_compact(gg, M)
+                else:
+                    G = np.empty((M, n))
+                    G[:, : N * Kz] = (self.q[None, :, None] * np.transpose(gg[:Kz], (2, 1, 0))).reshape(M, N * Kz)
+                    G[:, N * Kz:] = np.einsum("i,kij->jk", self.q, gg[Kz:]) if nth else np.zeros((M, 0))
+                grad += G.T @ fI
+                GP = G if P is None else G @ P
             if nth:
                 grad[N * Kz:] += fg[1:] @ pw
-            GP = G if P is None else G @ P
             H += (GP.T * (pw * fh[0, 0])) @ GP
             if nth:
                 # F_I,theta cross terms
@@ -571,6 +592,7 @@ class IntegratedStatesKernel:
         self._pos_c = np.array([where[int(c)] for c in colloc], dtype=int) if uses else None
         self.colloc = colloc
         self.Cg = np.ascontiguousarray(C[gi][:, colloc])
+        self._cg_parts()
         self.times_c = np.asarray(grid_points, dtype=float)[colloc]
         self.thetas = list(inner.thetas) + [v for v in extra_thetas
                                              if all(v is not w for w in inner.thetas)]
@@ -580,6 +602,75 @@ class IntegratedStatesKernel:
         self.n = self._bth + self.nth
         self._u = None
         self._cache = None
+
+    def _cg_parts(self):
+        """Cg split as far + near: an integration matrix's column c holds one value b_c
+        in every row from r_c down (the rows after the element of c: the quadrature
+        weight of c in every later state), the near part the rest (sparse: the element's
+        own rows). Then Cg^T A = b * R[r] + near^T A, R the reverse cumulative sums of
+        A's rows: O(N M) instead of a dense N x Nc x M product, the same sums in
+        another order. A matrix without that structure has all of it near."""
+        from scipy import sparse
+
+        Cg = self.Cg
+        N = Cg.shape[0]
+        b = Cg[-1, :].copy() if N else np.zeros(Cg.shape[1])
+        eq = Cg == b[None, :]
+        trailing = np.where(eq.all(axis=0), N, np.argmax(~eq[::-1], axis=0))
+        self._cg_r = (N - trailing).astype(int)
+        self._cg_b = b
+        near = Cg * (np.arange(N)[:, None] < self._cg_r[None, :])
+        self._cg_nearT = sparse.csr_matrix(near.T)
+        self._cg_r = self._cg_r.astype(np.int64)
+        self._cg_indptr = self._cg_nearT.indptr.astype(np.int64)
+        self._cg_indices = self._cg_nearT.indices.astype(np.int64)
+        self._cg_nearT.data = np.ascontiguousarray(self._cg_nearT.data, dtype=float)
+
+    def _cg_rows(self, A):
+        """Cg^T A (Nc, M) for A (N, M), by :meth:`_cg_parts` (compiled:
+        :data:`compiled.HELPERS_SOURCE`)."""
+        from . import compiled
+
+        out = np.empty((self.Cg.shape[1], A.shape[1]))
+        nt = self._cg_nearT
+        compiled.helpers().integrated_rows(np.ascontiguousarray(A), self._cg_b, self._cg_r,
+                                           self._cg_indptr, self._cg_indices, nt.data, out)
+        return out
+
+    def _projected_gradients(self, gg, grads, outer):
+        """G J (L) (M, n or m) from the inner kernel's compact gradients gg: the Jacobian J
+        of :meth:`evaluate` applied by its structure (kept states: rows moved; the
+        eliminated states' starts: sums over time; their integrals: :meth:`_cg_rows`),
+        assembled as its transpose, one contiguous row per input, and returned as a
+        view (G (M, n) and the dense product G J are never formed: at 144 x 512 they were
+        about 2.7 ms of every evaluation)."""
+        inner = self.inner
+        Kz, Kk = inner.Kz, self.Kk
+        q = inner.q
+        M = gg.shape[2]
+        kept = {k: j for j, k in enumerate(self.kept)}
+        elim = {k: e for e, k in enumerate(self.elim)}
+        GJt = np.zeros((self.n, M))
+        for p, k in enumerate(inner._compiled[0].GKEYS):
+            if k >= Kz:  # an inner finite variable: its own row
+                GJt[self._bth + k - Kz] += q @ gg[p]
+                continue
+            A = q[:, None] * gg[p]  # (N, M)
+            if k in kept:
+                GJt[self._pos_i * Kk + kept[k]] += A
+                continue
+            e = elim[k]
+            GJt[self._bz0 + e] += A.sum(axis=0)
+            CA = None
+            for j in range(Kk):
+                if np.any(grads[e, j]):
+                    CA = self._cg_rows(A) if CA is None else CA
+                    GJt[self._pos_c * Kk + j] += CA * grads[e, j][:, None]
+            for j in range(self.nth):
+                if np.any(grads[e, Kk + j]):
+                    CA = self._cg_rows(A) if CA is None else CA
+                    GJt[self._bth + j] += grads[e, Kk + j] @ CA
+        return GJt.T if outer is None else GJt.T @ outer
 
     def describe(self):
         inner = self.inner
@@ -687,7 +778,11 @@ class IntegratedStatesKernel:
             J[N * Kz + j, self._bth + j] = 1.0
         JL = J if outer is None else J @ outer
         # J^T H_u J assembled in the reduced space (H_u itself is never formed)
-        R, gu, H = inner.evaluate(self._inner_u(Zk, z0, th, vals), project=JL)
+        gp = None
+        if inner.backend == "numba":
+            def gp(gg):
+                return self._projected_gradients(gg, grads, outer)
+        R, gu, H = inner.evaluate(self._inner_u(Zk, z0, th, vals), project=JL, project_gradients=gp)
         grad = JL.T @ gu
         # the right-hand sides' own curvature, weighted by lambda_ec (over v: into H, or
         # into Hv, then projected on w)

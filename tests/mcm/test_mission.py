@@ -230,6 +230,28 @@ def test_two_vehicles_add_their_exposures(mines):
         assert ev.risk == pytest.approx(ref, abs=3e-5)
 
 
+def test_compiled_and_numpy_evaluations_agree(mines):
+    """The compiled exposure (the default backend) against numpy's on the paper floor,
+    two vehicles, a simulated track: the same risk and exposures to rounding; the
+    compiled one the same to the bit on one thread and on two; a bad backend refused."""
+    pts, w = mines
+    two = mission_for(RUN_45, RUN_135).with_seafloor(paper_seafloor())
+    t45, t135 = straight_track(*RUN_45), straight_track(*RUN_135)
+    t45.states[0]["u"] = np.full(N_TRACK, math.radians(0.5))
+    both = Track(t45.times_s, [t45.states[0], t135.states[0]], T_RUN)
+    rules = FixedSamples(points=pts, weights=w)
+    a = two.evaluate(both, rule=rules, n_time=301, backend="numpy")
+    b = two.evaluate(both, rule=rules, n_time=301, backend="compiled", threads=1)
+    c = two.evaluate(both, rule=rules, n_time=301, threads=2)  # compiled: the default
+    assert b.risk == pytest.approx(a.risk, rel=1e-12)
+    np.testing.assert_allclose(b.per_sample["exposure"].to_numpy(), a.per_sample["exposure"].to_numpy(),
+                               rtol=1e-11, atol=1e-13)
+    np.testing.assert_array_equal(b.per_sample.to_numpy(), c.per_sample.to_numpy())
+    assert 0.05 < a.risk < 0.99
+    with pytest.raises(ModelError, match="backend"):
+        two.evaluate(both, rule=rules, backend="fortran")
+
+
 def test_evaluate_with_monte_carlo_reports_its_sampling_error():
     mission = mission_for(RUN_45)
     track = straight_track(*RUN_45, n=281)

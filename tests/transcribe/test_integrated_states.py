@@ -178,6 +178,30 @@ def test_projected_hessian_is_the_full_one_projected(min_time, backend):
         inner.evaluate(u, project=np.ones((3, 2)))
 
 
+@pytest.mark.parametrize("min_time", [False, True])
+def test_structured_projection_equals_the_dense_one(min_time, monkeypatch):
+    """The numba path assembles G J from the integration matrix's structure (far part:
+    one value per column below its element; near part: sparse) without G: the same R,
+    gradient and Hessian as the dense G @ J to rounding; Cg^T A by the compiled helper
+    equals the dense product, and Radau's Cg is mostly far (a few near entries a column)."""
+    _, _, kern, v0 = _kernel(vehicle_model(min_time=min_time))
+    inner = kern.inner
+    assert inner.backend == "numba"
+    rng = np.random.default_rng(4)
+    v = v0 + 0.2 * rng.standard_normal(v0.size)
+    A = rng.standard_normal((kern.Cg.shape[0], 9))
+    np.testing.assert_allclose(kern._cg_rows(A), kern.Cg.T @ A, rtol=0, atol=1e-14 * np.abs(A).sum())
+    assert kern._cg_nearT.nnz <= 3 * kern.Cg.shape[1] < np.count_nonzero(kern.Cg)
+    R, g, H = kern.evaluate(v)
+    real = inner.evaluate
+    monkeypatch.setattr(inner, "evaluate", lambda u, project=None, project_gradients=None: real(u, project=project))
+    kern._u = None
+    Rd, gd, Hd = kern.evaluate(v)
+    assert R == Rd
+    np.testing.assert_allclose(g, gd, rtol=1e-12, atol=1e-14 * np.abs(gd).max())
+    np.testing.assert_allclose(H, Hd, rtol=1e-11, atol=1e-13 * np.abs(Hd).max())
+
+
 @pytest.mark.parametrize("kernel_states", ["integrated", "inputs"])
 def test_value_keeps_the_jets_for_the_derivatives_at_the_same_point(kernel_states, monkeypatch):
     """value(u) computes the jets once; evaluate(u) right after reuses them (the same
