@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
         [--sets default,noretarget,cutfinish,rt70,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,tf150,tf110,tf100,monotone,mono01first,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
-        collocated,start100,start090] [--case 1]
+        collocated,start100,start095,start090,lbfgs,lbfgsfirst] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
@@ -40,6 +40,9 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``monotone``: ``warm_options`` = a monotone barrier from mu_init 1e-4 with bound pushes
   of 1e-6 for the re-optimisations (IPOPT's default adaptive barrier moves a start that
   is already good into the interior);
+- ``lbfgs``: IPOPT's limited-memory quasi-Newton Hessian (L-BFGS) for every solve;
+  ``lbfgsfirst``: for the solves from the spiral only (``options``), the exact Hessian
+  for those from a plan (``warm_options``);
 - ``mono01first``: a monotone barrier from mu_init 0.01 for the solves from the spiral
   (``options``), the default adaptive one for those from a plan (``warm_options``);
 - ``capped``: ``warm_options`` = max_iter 400 for the re-optimisations (the converging
@@ -73,7 +76,7 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
   from :meth:`SearchMission.collocated_track`: one rudder per element of the new grid
   that ends it on the plan's heading, the states the grid's own discretised dynamics
   under it, a start that violates no equation);
-- ``start100``, ``start090`` (case 1): ``start_time_s`` = 1.0 or 0.9 x the sweep-width
+- ``start100``, ``start095``, ``start090`` (case 1): ``start_time_s`` = 1.0, 0.95 or 0.9 x the sweep-width
   time (1 - R) A / (W V n) (area A, flat-floor sweep width W, speed V, n vehicles)
   instead of the default first solve's 1.1 x (``SearchMission.initial_mission_time``);
 - ``e60``, ``e30``: ``element_s`` 60 or 30 (the default grid's longest element, seconds;
@@ -128,6 +131,9 @@ SETS = {
     "monotone": {"warm_options": {"mu_strategy": "monotone", "mu_init": 1e-4, "bound_push": 1e-6,
                                   "bound_frac": 1e-6}},
     "capped": {"warm_options": {"max_iter": 400}},
+    "lbfgs": {"options": {"hessian_approximation": "limited-memory"}},
+    "lbfgsfirst": {"options": {"hessian_approximation": "limited-memory"},
+                   "warm_options": {"hessian_approximation": "exact"}},
     "mono01first": {"options": {"mu_strategy": "monotone", "mu_init": 0.01},
                     "warm_options": {"mu_strategy": "adaptive", "mu_init": 0.1}},
     "tol1pct": {"time_tol": 0.01},
@@ -145,6 +151,7 @@ SETS = {
     "ends30": {"mission": {"exposure_nodes": "ends"}, "element_s": 30.0},
     "collocated": {"plan_start": "collocated"},
     "start100": {"start_sweep": 1.0},
+    "start095": {"start_sweep": 0.95},
     "start090": {"start_sweep": 0.9},
 }
 

@@ -503,7 +503,7 @@ def test_paper_scenario_case_3_continuation_windows_and_time_factor():
     the ones given to build."""
     sc = load_scenario(SCENARIO)
     default, given = sc.build("3"), sc.build("3", windows=(0.4, 0.1), time_factor=1.5)
-    flat = default.stages[0].initial_mission_time()
+    flat = 1.1 * default.stages[0].sweep_time()  # the continuation's margin
     assert [st.stage_label for st in default.stages] == [f"ripple window {w} rad" for w in sc.CONTINUATION]
     assert default.stage_options[0]["start_time_s"] == pytest.approx(sc.CONTINUATION_TIME_FACTOR * flat)
     assert [st.stage_label for st in given.stages] == ["ripple window 0.4 rad", "ripple window 0.1 rad"]

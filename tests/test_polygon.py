@@ -24,6 +24,7 @@ from infmcm.geometry import contains, convex_pieces, simple_polygon, triangulate
 from infmcm.mcm import (NomotoVehicle, PolygonArea, RippleZone, SearchMission, SeaFloor, SoftPolygon,
                         SoftRectangle, Track, ripple)
 from infmcm.sampling import MonteCarlo, Sobol
+from infmcm.mcm.mission import START_MARGIN
 from infmcm.transcribe.numpy_eval import Grid, NumpyEvaluator
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -434,8 +435,8 @@ def test_polygon_mission_evaluates_on_the_polygon():
     v = NomotoVehicle(x0=0.5, y0=2.0, heading0=0.0)
     mission = SearchMission(area=area, vehicles=[v])
     quad = SearchMission(area=PolygonArea(QUAD), vehicles=[v])
-    assert quad.initial_mission_time() == pytest.approx(
-        1.1 * 0.9 * 361.0 / (quad.sweep_width() * v.speed(100.0)), rel=1e-12)
+    assert quad.sweep_time() == pytest.approx(0.9 * 361.0 / (quad.sweep_width() * v.speed(100.0)), rel=1e-12)
+    assert quad.initial_mission_time() == pytest.approx(START_MARGIN * quad.sweep_time(), rel=1e-12)
     T, n = 200.0, 401
     t = np.linspace(0, T, n)
     V = v.speed(100.0)
@@ -498,7 +499,7 @@ def test_quadrilateral_scenario_builds():
     two = sc.build("2")
     assert [len(s.seafloor.zones) for s in two.stages] == [2, 2, 2, 2, 2]
     assert [s.seafloor.zones[0].window_rad for s in two.stages] == [0.8, 0.4, 0.2, 0.14, 0.1]
-    assert two.stage_options[0]["start_time_s"] == pytest.approx(1.5 * two.stages[0].initial_mission_time())
+    assert two.stage_options[0]["start_time_s"] == pytest.approx(1.5 * 1.1 * two.stages[0].sweep_time())
     zones = two.mission.seafloor.zones
     assert [z.crest_angle_deg for z in zones] == [135.0, 60.0]
     area = simple_polygon("area", sc.AREA)

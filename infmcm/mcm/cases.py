@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from ..errors import ModelError
 from ..sampling import Sobol
-from .mission import MissionResult, SearchMission
+from .mission import CONTINUATION_MARGIN, MissionResult, SearchMission
 
 
 @dataclass
@@ -95,8 +95,9 @@ def continuation_case(name, description, missions, solve_options, time_factor=1.
                       reference=None) -> Case:
     """A case solved by continuation over ``missions`` (for example one sea floor per
     ripple window, wide to narrow, the last the real one): the first is solved from the
-    starting track at a long mission time, ``time_factor`` x its
-    :meth:`~infmcm.mcm.SearchMission.initial_mission_time` (the flat-floor estimate),
+    starting track at a long mission time, ``time_factor`` x
+    :data:`~infmcm.mcm.mission.CONTINUATION_MARGIN` (1.1) x its
+    :meth:`~infmcm.mcm.SearchMission.sweep_time` (the flat-floor estimate),
     each next one warm-started from the one before with one solve at that time, and
     the last searches the time from there (the 'shorten' strategy cuts the long mission
     down). On the paper's case 3 this reached the requested risk where a continuation at
@@ -105,7 +106,7 @@ def continuation_case(name, description, missions, solve_options, time_factor=1.
         raise ModelError(f"case '{name}': a continuation needs at least one mission")
     if not time_factor > 0:
         raise ModelError(f"case '{name}': time_factor {time_factor!r} must be positive, e.g. 1.5")
-    long = time_factor * missions[0].initial_mission_time()
+    long = time_factor * missions[0].initial_mission_time(margin=CONTINUATION_MARGIN)
     stage_options = [{"max_steps": 1} for _ in missions[:-1]] + [{}]
     stage_options[0]["start_time_s"] = long
     return Case(name, description, stages=list(missions), solve_options=solve_options,

@@ -185,8 +185,15 @@ RETARGET = 0.5
 IPOPT_OPTIONS = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
 
 #: The first solve's mission time (:meth:`SearchMission.initial_mission_time`) over the
-#: sweep-width time (1 - R) A / (W V n).
-START_MARGIN = 1.1
+#: sweep-width time (1 - R) A / (W V n) (:meth:`SearchMission.sweep_time`). 0.95 since
+#: 2026-12-18 (1.1 before): the paper's case 1 ends near 0.87-0.90 x the sweep-width
+#: time, and a first plan nearer to it leaves fewer cuts (README, *Search missions*).
+START_MARGIN = 0.95
+
+#: The long start of a continuation (:func:`~infmcm.mcm.cases.continuation_case`):
+#: its time factor x this x the sweep-width time (the first solve's margin before
+#: 2026-12-18, so that the continuations' starts did not move with it).
+CONTINUATION_MARGIN = 1.1
 
 #: The default time grid's fewest elements, whatever the mission time.
 MIN_ELEMENTS = 40
@@ -404,10 +411,19 @@ class SearchMission:
             return _sweep_width.__wrapped__(self.sensor, V)  # no value hash: not kept
         return _sweep_width(self.sensor, V)
 
-    def initial_mission_time(self) -> float:
+    def sweep_time(self) -> float:
+        """(1 - R) A / (W V n): the time in which n vehicles at speed V sweep the fraction
+        1 - R of the area A with the flat-floor sweep width W (s)."""
         V = self.vehicles[0].speed(self.length_unit_m)
-        t = (1.0 - self.risk) * self.area.size / (self.sweep_width() * V * len(self.vehicles))
-        return float(np.clip(START_MARGIN * t, *self.tf_bounds))
+        return (1.0 - self.risk) * self.area.size / (self.sweep_width() * V * len(self.vehicles))
+
+    def initial_mission_time(self, margin=None) -> float:
+        """``margin`` (default :data:`START_MARGIN`) x :meth:`sweep_time`, within
+        ``tf_bounds``: the first solve's mission time."""
+        margin = START_MARGIN if margin is None else margin
+        if not (isinstance(margin, (int, float)) and margin > 0):
+            raise ModelError(f"initial_mission_time margin = {margin!r}; give a positive factor, e.g. 1.1")
+        return float(np.clip(margin * self.sweep_time(), *self.tf_bounds))
 
     def initial_track(self, n=400, mission_time_s=None, pattern=None) -> Track:
         """The starting track for ``mission_time_s``: ``pattern`` 'spiral' (an n-arm
@@ -1336,5 +1352,5 @@ def _sweep_width(sensor, V):
     return float(np.trapezoid(1.0 - np.exp(-exposure), lat))
 
 
-__all__ = ["BoxArea", "Evaluation", "IPOPT_OPTIONS", "MissionResult", "SearchMission", "Track",
+__all__ = ["BoxArea", "CONTINUATION_MARGIN", "Evaluation", "IPOPT_OPTIONS", "MissionResult", "SearchMission", "Track",
            "default_grid", "ELEMENT_S", "MIN_ELEMENTS"]

@@ -356,10 +356,14 @@ def test_initial_mission_time_follows_the_sweep_width():
     for n, risk in ((1, 0.1), (2, 0.1), (2, 0.3)):
         m = SearchMission(vehicles=[NomotoVehicle(heading0=k * math.pi) for k in range(n)], risk=risk)
         W = m.sweep_width()
-        expected = 1.1 * (1.0 - risk) * 400.0 / (W * V * n)
-        assert m.initial_mission_time() == pytest.approx(expected, rel=1e-12)
-    # one vehicle, 10 %: about 2.6e3 s, near the paper's 2088 s
+        sweep = (1.0 - risk) * 400.0 / (W * V * n)
+        assert m.sweep_time() == pytest.approx(sweep, rel=1e-12)
+        assert m.initial_mission_time() == pytest.approx(0.95 * sweep, rel=1e-12)
+        assert m.initial_mission_time(margin=1.1) == pytest.approx(1.1 * sweep, rel=1e-12)
+    # one vehicle, 10 %: about 2.5e3 s, near the paper's 2088 s
     assert 2000 < SearchMission().initial_mission_time() < 3500
+    with pytest.raises(ModelError, match="margin"):
+        SearchMission().initial_mission_time(margin=0.0)
     # clipped to the bounds
     assert SearchMission(tf_bounds=(60.0, 500.0)).initial_mission_time() == 500.0
     assert SearchMission(tf_bounds=(5000.0, 9000.0)).initial_mission_time() == 5000.0
@@ -414,13 +418,15 @@ def test_initial_track_arm_spacing_is_n_sweep_widths(n_vehicles):
     are 2 pi b = n W apart and the n vehicles' arms interleave W apart."""
     m = SearchMission(vehicles=paper_fleet(n_vehicles))
     W = m.sweep_width()
-    tr = m.initial_track(n=400)
+    # long enough for the headings checked below to lie a full turn inside the spiral
+    tr = m.initial_track(n=400, mission_time_s=1.1 * m.sweep_time())
     for v, st in zip(m.vehicles, tr.states):
         rho = v.speed(100.0) / st["r"]
         slope = np.gradient(rho, st["psi"])[5:-5]
         np.testing.assert_allclose(slope, n_vehicles * W / (2 * math.pi), rtol=2e-3)
     if n_vehicles == 1:
         st = tr.states[0]
+        assert st["psi"][-1] > 3.0 + 2 * math.pi
         # one full turn apart on the same spiral: n W, across the arm
         for a in (0.5, 1.5, 3.0):
             pa = [np.interp(a, st["psi"], st[k]) for k in ("x", "y")]

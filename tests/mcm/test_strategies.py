@@ -9,7 +9,7 @@ import pytest
 
 from infmcm.errors import ModelError
 from infmcm.mcm import BoxArea, ForwardLookingSonar, NomotoVehicle, SearchMission, SeaFloor
-from infmcm.mcm.mission import STEERING, STRATEGIES, Track
+from infmcm.mcm.mission import CONTINUATION_MARGIN, STEERING, STRATEGIES, Track
 from infmcm.sampling import Sobol
 
 
@@ -254,11 +254,13 @@ def test_continuation_case_starts_long_and_searches_the_time_last():
 
     ms = [small_mission(), small_mission(), small_mission()]
     case = continuation_case("c", "three stages", ms, {"n_time": 4}, time_factor=2.0)
-    long = 2.0 * ms[0].initial_mission_time()
+    long = 2.0 * ms[0].initial_mission_time(margin=CONTINUATION_MARGIN)
     assert case.stages == ms and case.solve_options == {"n_time": 4}
     assert case.stage_options == [{"max_steps": 1, "start_time_s": long}, {"max_steps": 1}, {}]
     one = continuation_case("d", "one stage", ms[:1], {})
-    assert one.stage_options == [{"start_time_s": 1.5 * ms[0].initial_mission_time()}]
+    assert one.stage_options == [{"start_time_s": 1.5 * ms[0].initial_mission_time(margin=CONTINUATION_MARGIN)}]
+    # the continuation starts at 1.1 x the sweep-width time whatever the first solve's margin
+    assert long == pytest.approx(2.0 * 1.1 * ms[0].sweep_time(), rel=1e-12)
     with pytest.raises(ModelError, match="at least one mission"):
         continuation_case("e", "none", [], {})
     with pytest.raises(ModelError, match="time_factor"):
