@@ -34,10 +34,12 @@ class IterationLog:
 class _Progress:
     """IPOPT's intermediate callback: records, prints, and enforces the time limit."""
 
-    def __init__(self, stream, time_limit, every):
+    def __init__(self, stream, time_limit, every, stop=None):
         self.stream = stream
         self.time_limit = time_limit
         self.every = every
+        self.stop = stop
+        self.stopped = None  # the stop rule's message, once it stopped the solve
         self.log = IterationLog()
         self.start = None
         self.first = None
@@ -69,6 +71,11 @@ class _Progress:
         if self.time_limit is not None and elapsed > self.time_limit:
             self.timed_out = True
             return False
+        if self.stop is not None:
+            why = self.stop(int(iter_count), float(obj_value), float(inf_pr))
+            if why:
+                self.stopped = str(why)
+                return False
         return True
 
 
@@ -168,6 +175,7 @@ def solve(
     tee=False,
     check=True,
     blas_threads=1,
+    stop=None,
 ):
     """Transcribe ``model`` and solve it with IPOPT.
 
@@ -217,6 +225,12 @@ def solve(
         2 cores: 75.3 ms an iteration with two BLAS threads, 58.4 ms with one, README
         *Transcription*); it also makes the solve path independent of the machine's BLAS
         threads.
+    stop : callable | None
+        ``stop(iteration, objective, inf_pr)``, called at every IPOPT iteration: a falsy
+        value goes on, a message stops IPOPT there, with status USER_STOP and that
+        message (a rule that knows when an iterate has no use, such as
+        :meth:`SearchMission.solve <infmcm.mcm.mission.SearchMission.solve>`'s
+        ``abandon``).
     """
     opts = dict(options or {})
     # IPOPT relaxes bounds by bound_relax_factor while it iterates; project the final point
@@ -232,6 +246,8 @@ def solve(
                                          and blas_threads >= 1):
         raise ModelError(f"blas_threads = {blas_threads!r}: give a whole number of threads >= 1, "
                          "or None to leave the BLAS libraries' threads as they are")
+    if stop is not None and not callable(stop):
+        raise ModelError(f"stop = {stop!r}: give a callable stop(iteration, objective, inf_pr), or None")
     solver = _check_cyipopt()
     limits = contextlib.nullcontext()
     if blas_threads is not None:
@@ -241,11 +257,12 @@ def solve(
     with limits:  # the transcription evaluates the kernels too (their start values)
         return _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kernel_states,
                                      time_limit, warm_start, progress, progress_every, tee, check,
-                                     eliminate_derivatives)
+                                     eliminate_derivatives, stop)
 
 
 def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kernel_states, time_limit,
-                          warm_start, progress, progress_every, tee, check, eliminate_derivatives=True):
+                          warm_start, progress, progress_every, tee, check, eliminate_derivatives=True,
+                          stop=None):
     from .results import Results
     from .transcribe.pyomo_model import transcribe
 
@@ -259,7 +276,7 @@ def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kern
         # Pyomo captures file descriptors 1 and 2 during the solve; write through a copy.
         stream = io.TextIOWrapper(os.fdopen(os.dup(sys.stdout.fileno()), "wb", buffering=0), write_through=True) \
             if _has_fileno(sys.stdout) else sys.stdout
-    cb = _Progress(stream, time_limit, progress_every)
+    cb = _Progress(stream, time_limit, progress_every, stop)
     error = None
     t1 = _time.perf_counter()
     cb.start = t1
@@ -287,6 +304,8 @@ def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kern
         if status is SolveStatus.USER_STOP and cb.timed_out:
             status = SolveStatus.TIME_LIMIT
             message = f"stopped by infmcm's time limit of {time_limit} s ({message})"
+        elif status is SolveStatus.USER_STOP and cb.stopped is not None:
+            message = f"stopped by the stop rule: {cb.stopped} ({message})"
     seconds = {"transcribe": transcribe_s, **{f"transcribe.{k}": v for k, v in tr.seconds.items()}}
     seconds["solve"] = solve_s
     seconds["ipopt_setup"] = (cb.first - t1) if cb.first is not None else solve_s

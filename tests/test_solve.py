@@ -242,6 +242,31 @@ def test_time_limit():
     assert res.status is SolveStatus.TIME_LIMIT and res.ipopt_status == "Maximum_CpuTime_Exceeded"
 
 
+def test_stop_rule_stops_ipopt_with_its_message():
+    """solve(stop=...) is asked at every iteration with (iteration, objective, inf_pr);
+    its message stops IPOPT there (USER_STOP, not success, the message kept); a rule that
+    never answers changes nothing; a non-callable is refused."""
+    m = _min_time()
+    asked = []
+
+    def rule(it, obj, inf):
+        asked.append((it, obj, inf))
+        return "enough" if it >= 3 else None
+
+    res = m.solve(time=im.Collocation(6, 3), progress=False, check=False, stop=rule)
+    assert res.status is SolveStatus.USER_STOP and not res.success and res.iterations == 3
+    assert "stopped by the stop rule: enough" in res.message
+    assert [a[0] for a in asked] == [0, 1, 2, 3]
+    assert all(math.isfinite(a[1]) and a[2] >= 0 for a in asked)
+    with pytest.raises(SolveError):
+        m.solve(time=im.Collocation(6, 3), progress=False, stop=rule)
+    free = m.solve(time=im.Collocation(6, 3), progress=False, stop=lambda *a: None)
+    plain = m.solve(time=im.Collocation(6, 3), progress=False)
+    assert free.success and free.iterations == plain.iterations
+    with pytest.raises(ModelError, match="stop"):
+        m.solve(time=im.Collocation(2, 2), progress=False, stop="soon")
+
+
 def test_time_limit_arguments():
     m = _min_time()
     with pytest.raises(ModelError, match="time_limit must be a positive number"):

@@ -179,6 +179,11 @@ FINISHES = ("cut", "secant")
 #: missions 0.6-3.9 % longer (README, *Search missions*).
 RETARGET = 0.5
 
+#: (iterations, factor): a re-optimisation of a cut plan stops once, after at least that
+#: many IPOPT iterations, its in-sample risk is above factor x the risk asked: it has
+#: lost the plan it started from (:meth:`SearchMission.solve`'s ``abandon``).
+ABANDON = (40, 3.0)
+
 
 #: IPOPT options of every fixed-time solve of :meth:`SearchMission.solve`, under its
 #: ``options`` (which override them).
@@ -473,7 +478,7 @@ class SearchMission:
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
               meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
               early_stop=None, kernel_states="integrated", blas_threads=1, plan_start="interpolated",
-              eliminate_derivatives=True, retarget=RETARGET, finish="secant"):
+              eliminate_derivatives=True, retarget=RETARGET, finish="secant", abandon=ABANDON):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -596,6 +601,13 @@ class SearchMission:
         shorter), instead of stopping there: a re-optimised plan's risk at a shorter time
         is lower than the cut plan's, so cuts stop with room to spare. 'cut': stop
         there (the default before 2026-12-18).
+
+        ``abandon`` (with 'shorten'; default ``ABANDON`` = (40, 3.0)): (k, f): a
+        re-optimisation that starts from a cut plan (whose in-sample risk is at the
+        target) is stopped once, after k or more IPOPT iterations, its iterate's in-sample
+        risk is above f x the risk asked, and counts as a plan that missed: on the
+        paper's case 1 every such solve of 24 runs went on for 155-425 iterations and
+        ended above the asked risk (README, *Search missions*). None never stops one.
         """
         if start_time_s is not None and not (isinstance(start_time_s, (int, float))
                                              and self.tf_bounds[0] <= start_time_s <= self.tf_bounds[1]):
@@ -624,6 +636,15 @@ class SearchMission:
                              "e.g. 0.5, or None")
         if finish not in FINISHES:
             raise ModelError(f"finish {finish!r}: choose one of {', '.join(map(repr, FINISHES))}")
+        if abandon is not None:
+            try:
+                k_ab, f_ab = abandon
+                ok_ab = isinstance(k_ab, int) and k_ab >= 1 and float(f_ab) > 1.0
+            except (TypeError, ValueError):
+                ok_ab = False
+            if not ok_ab:
+                raise ModelError(f"abandon = {abandon!r}: give (iterations >= 1, factor > 1), e.g. "
+                                 f"{ABANDON}, or None")
         if retarget is not None and early_stop is not None:
             raise ModelError(f"retarget = {retarget!r} and early_stop = {early_stop!r}: choose one, "
                              "e.g. retarget=None with early_stop (both validate plans within a pass; "
@@ -635,7 +656,8 @@ class SearchMission:
                   strategy=strategy, risk_band=risk_band, time_tol=time_tol, max_steps=max_steps,
                   log=log, measure_form=measure_form, start_time_s=start_time_s,
                   warm_options=warm_options, kernel_states=kernel_states, blas_threads=blas_threads,
-                  plan_start=plan_start, eliminate_derivatives=eliminate_derivatives, finish=finish)
+                  plan_start=plan_start, eliminate_derivatives=eliminate_derivatives, finish=finish,
+                  abandon=abandon)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -809,7 +831,8 @@ class SearchMission:
                     measure_form="auto", plans=(), validation_seed=0, start_time_s=None,
                     warm_options=None, early_check=None, early=None, retarget_check=None,
                     finish="secant", kernel_states="integrated",
-                    blas_threads=1, plan_start="interpolated", eliminate_derivatives=True):
+                    blas_threads=1, plan_start="interpolated", eliminate_derivatives=True,
+                    abandon=None):
         """One pass of :meth:`solve` (no meeting rounds). ``early_check``,
         ``retarget_check``, ``finish``: see :meth:`_shorten`; ``early`` the dict they
         fill ('checked': (results, validation) pairs), so that the pass's validation is
@@ -845,7 +868,7 @@ class SearchMission:
         elif strategy == "shorten":
             chosen, met, found = self._shorten(kw, samples, warm_start, ws, risk_band, time_tol,
                                                max_steps, history, log, time, plans, first_tf,
-                                               early_check, retarget_check, finish)
+                                               early_check, retarget_check, finish, abandon)
         else:
             tf = first_tf
             if isinstance(warm_start, MissionResult):
@@ -888,7 +911,7 @@ class SearchMission:
 
     def _shorten(self, kw, samples, warm_start, ws, risk_band, time_tol, max_steps,
                  history, log, time, plans=(), first_tf=None, early_check=None,
-                 retarget_check=None, finish="secant"):
+                 retarget_check=None, finish="secant", abandon=None):
         """Strategy 'shorten': solve min risk at a mission time T whose plan meets the
         requested risk R; cut that plan where its in-sample risk reaches (1 - band/2) R,
         which is a plan for the shorter time with the same dynamics up to the cut;
@@ -910,7 +933,8 @@ class SearchMission:
         ``met`` (on fresh samples), and the in-sample risk asked from then on is asked'
         (the cuts at (1 - band/2) asked'); a plan that missed on fresh samples only (its
         in-sample risk met the ask before) does not count towards the two misses that
-        end the search.
+        end the search. ``abandon`` (k, f) or None: a re-optimisation of a cut plan stops
+        once, after k iterations or more, its in-sample risk is above f x the asked risk.
         Returns (chosen, met, plans found)."""
         asked = self.risk
         target = asked * (1.0 - risk_band / 2)
@@ -923,9 +947,11 @@ class SearchMission:
         cuts = [(self.cut_time(tr, target, pts), T, tr) for T, tr in plans]
         cuts = [c for c in cuts if c[0] < c[1]]  # the target is reached before the end
         origin = None  # (T, track) of the earlier plan the search starts from
+        from_cut = False  # guess is an accepted plan cut where it reaches the target
         if cuts:
             cut, T_o, tr = min(cuts, key=lambda c: c[0])
             tf, guess, start, origin = cut, tr.truncated(cut), None, (T_o, tr)
+            from_cut = True
             if log:
                 log(f"  shorten: starting from an earlier plan cut at T = {cut:.2f} s")
         found = []
@@ -933,8 +959,13 @@ class SearchMission:
         chosen, best_track, best_tf, settled, failed = None, None, None, False, 0
         for step in range(max_steps):
             tf = float(np.clip(tf, *self.tf_bounds))
-            model, res, R = self._fixed_time_solve(tf, guess, start, kw, history, log,
+            step_kw = kw
+            if abandon is not None and from_cut:
+                step_kw = dict(kw, stop=self._abandon_rule(abandon, asked))
+            model, res, R = self._fixed_time_solve(tf, guess, start, step_kw, history, log,
                                                    f"shorten step {step + 1}")
+            if log and step_kw is not kw and "stop rule" in str(getattr(res, "message", "")):
+                log(f"  shorten: {res.message}")
             start = None
             ok = res.success and np.isfinite(R) and R <= asked
             track, got = None, None
@@ -958,7 +989,7 @@ class SearchMission:
                 T_o, tr = origin
                 origin = None
                 tf = T_o - 0.5 * (T_o - tf)
-                guess = tr.truncated(tf)
+                guess, from_cut = tr.truncated(tf), True
                 if log:
                     log(f"  shorten: the re-optimised cut missed the risk ({R:.4f}); the earlier "
                         f"plan cut half as far, at T = {tf:.2f} s")
@@ -969,7 +1000,7 @@ class SearchMission:
                     tf *= min(1.5, max(1.1, grow))
                 else:
                     tf *= 1.2
-                guess = base_guess
+                guess, from_cut = base_guess, False
                 continue
             if not ok:
                 # a plan that met the ask in sample but missed on fresh samples showed the
@@ -980,7 +1011,7 @@ class SearchMission:
                     break
                 # halve the cut: from the best plan, cut half as far
                 tf = best_tf - 0.5 * (best_tf - tf)
-                guess = best_track.truncated(tf)
+                guess, from_cut = best_track.truncated(tf), True
                 continue
             failed = 0
             chosen = (model, res)
@@ -1008,12 +1039,27 @@ class SearchMission:
             if cut >= tf * (1.0 - time_tol):
                 settled = True
                 break
-            guess, tf = best_track.truncated(cut), cut
+            guess, tf, from_cut = best_track.truncated(cut), cut, True
         if chosen is None:
             return (model, history[-1][2]), False, found
         if log and not settled:
             log(f"  shorten: kept T = {best_tf:.2f} s (the shortest plan meeting the risk)")
         return chosen, True, found
+
+    @staticmethod
+    def _abandon_rule(abandon, asked):
+        """The ``stop`` rule of a cut plan's re-optimisation (see :meth:`solve`'s
+        ``abandon``)."""
+        k, f = abandon
+        limit = float(f) * asked
+
+        def stop(iteration, objective, inf_pr):
+            if iteration >= k and objective > limit:
+                return (f"after {iteration} iterations the in-sample risk {objective:.4f} is above "
+                        f"{f:g} x the {asked:.4f} asked: the re-optimisation lost the cut plan")
+            return None
+
+        return stop
 
     @staticmethod
     def _secant_time(accepted, target, time_tol, longest_step=0.05):

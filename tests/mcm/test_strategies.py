@@ -602,3 +602,45 @@ def test_plan_start_reaches_the_solves_that_start_from_a_plan(monkeypatch):
     assert calls == []
     with pytest.raises(ModelError, match="plan_start"):
         mission.solve(plan_start="simulated")
+
+
+def test_abandon_rule_stops_only_past_its_iterations_and_factor():
+    stop = SearchMission._abandon_rule((40, 3.0), 0.07)
+    assert stop(39, 0.5, 1.0) is None  # too early, however high
+    assert stop(40, 0.21, 0.0) is None  # exactly 3 x the ask is not above it
+    why = stop(40, 0.2101, 0.0)
+    assert "after 40 iterations" in why and "3 x the 0.0700 asked" in why
+    mission = small_mission()
+    for bad in ((0, 3.0), (40, 1.0), (40.5, 3.0), 3.0, ("a", "b")):
+        with pytest.raises(ModelError, match="abandon"):
+            mission.solve(abandon=bad)
+
+
+def test_abandon_reaches_the_cut_re_optimisations_only(monkeypatch):
+    """The stop rule goes to the solves that start from a cut plan, not to the first
+    solve from the spiral; a cut solve it stops counts as a miss (the time is not
+    grown and the shortest plan is kept), and the log says why; abandon=None passes no
+    rule."""
+    seen = []
+    real = SearchMission._fixed_time_solve
+
+    def recording(self, tf, guess, warm, kw, history, log, label):
+        seen.append((guess is not None, kw.get("stop")))
+        if kw.get("stop") is not None:
+            kw = dict(kw, stop=lambda it, obj, inf: "made to stop" if it >= 2 else None)
+        return real(self, tf, guess, warm, kw, history, log, label)
+
+    monkeypatch.setattr(SearchMission, "_fixed_time_solve", recording)
+    mission = small_mission()
+    lines = []
+    r = mission.solve(n_time=12, n_samples=64, progress=False, max_steps=3, validate=False,
+                      measure_form="kernel", meet=None, log=lines.append)
+    assert seen[0] == (False, None)  # the spiral's solve
+    assert len(seen) >= 2 and all(g and callable(s) for g, s in seen[1:])
+    assert all(h[2] == "User_Requested_Stop" for h in r.history[1:])
+    assert r.mission_time_s == r.history[0][0]  # the stopped cuts missed: the first plan kept
+    assert any("stopped by the stop rule: made to stop" in ln for ln in lines)
+    seen.clear()
+    mission.solve(n_time=12, n_samples=64, progress=False, max_steps=2, validate=False,
+                  measure_form="kernel", meet=None, abandon=None)
+    assert len(seen) == 2 and all(s is None for _, s in seen)
