@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
         [--element-s 40] [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs]
-        [--keep-derivatives]
+        [--keep-derivatives] [--mission-time T]
 
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
 solve's mission time (``SearchMission.initial_mission_time``) on the default time grid
@@ -22,6 +22,8 @@ CPU seconds of the whole process: where the kernel runs on numba's threads they 
 each thread, so the wall-clock seconds per iteration are printed too. Then it times the
 kernel's own ``evaluate`` (value, gradient, structured Hessian) at the start point.
 ``--kernel-states``: the solve's ``kernel_states`` (default 'integrated').
+``--mission-time``: the fixed time (default the first solve's,
+``SearchMission.initial_mission_time``: 2454.37 s since ed18cee, 2841.90 s before).
 ``--keep-derivatives``: the solve's ``eliminate_derivatives=False`` (the derivative
 values IPOPT variables with their discretisation equations, the form before
 2026-12-18; the problem size printed shows the difference).
@@ -55,14 +57,14 @@ SIZES = ["Total number of variables", "Total number of equality constraints",
 
 
 def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", kernel_states="integrated",
-        keep_derivatives=False):
+        keep_derivatives=False, mission_time=None):
     import paper_sand_ripples as paper
 
     from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
     from infmcm.sampling import Sobol
 
     mission = paper.mission(vehicles)._copy(exposure_nodes=exposure_nodes)
-    tf = mission.initial_mission_time()
+    tf = mission.initial_mission_time() if mission_time is None else mission_time
     model = mission.build("min_risk", mission_time_s=tf)
     grid = default_grid(tf, element_s)
     samples = Sobol(n_samples, seed=0)
@@ -103,22 +105,27 @@ def main(argv=None):
                     help="the solve's kernel_states (inputs: x, y, psi all kernel inputs)")
     ap.add_argument("--keep-derivatives", action="store_true",
                     help="keep the derivative values as IPOPT variables (eliminate_derivatives=False)")
+    ap.add_argument("--mission-time", type=float, default=None,
+                    help="the fixed mission time in s (default the first solve's)")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:
         ap.error("--iterations, --n-samples and --vehicles must be positive")
+    if args.mission_time is not None and not args.mission_time > 0:
+        ap.error("--mission-time must be positive")
     if element_s_of(ap, args) is None:
         from infmcm.mcm.mission import ELEMENT_S
 
         args.element_s = ELEMENT_S
     if args.one:
         one(args.vehicles, args.n_samples, args.iterations, args.element_s, args.exposure_nodes,
-            args.kernel_states, args.keep_derivatives)
+            args.kernel_states, args.keep_derivatives, args.mission_time)
         return 0
     cmd = [sys.executable, os.path.abspath(__file__), "--one", "--vehicles", str(args.vehicles),
            "--n-samples", str(args.n_samples), "--iterations", str(args.iterations),
            "--element-s", repr(args.element_s), "--exposure-nodes", args.exposure_nodes,
-           "--kernel-states", args.kernel_states] + (["--keep-derivatives"] if args.keep_derivatives else [])
+           "--kernel-states", args.kernel_states] + (["--keep-derivatives"] if args.keep_derivatives else []) \
+        + ([] if args.mission_time is None else ["--mission-time", repr(args.mission_time)])
     proc = subprocess.run(cmd, capture_output=True, text=True)
     text = proc.stdout
     got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+) wall_ms=([\d.]+) "
