@@ -95,9 +95,10 @@ def continuation_case(name, description, missions, solve_options, time_factor=1.
                       reference=None) -> Case:
     """A case solved by continuation over ``missions`` (for example one sea floor per
     ripple window, wide to narrow, the last the real one): the first is solved from the
-    starting track at a long mission time, ``time_factor`` x
-    :data:`~infmcm.mcm.mission.CONTINUATION_MARGIN` (1.1) x its
-    :meth:`~infmcm.mcm.SearchMission.sweep_time` (the flat-floor estimate),
+    starting track at a long mission time, ``time_factor`` x its flat-floor estimate
+    :data:`~infmcm.mcm.mission.CONTINUATION_MARGIN` (1.1) x
+    :meth:`~infmcm.mcm.SearchMission.sweep_time` (the first solve's time before
+    2026-12-18),
     each next one warm-started from the one before with one solve at that time, and
     the last searches the time from there (the 'shorten' strategy cuts the long mission
     down). On the paper's case 3 this reached the requested risk where a continuation at
