@@ -1398,5 +1398,5 @@ def _sweep_width(sensor, V):
     return float(np.trapezoid(1.0 - np.exp(-exposure), lat))
 
 
-__all__ = ["BoxArea", "CONTINUATION_MARGIN", "Evaluation", "IPOPT_OPTIONS", "MissionResult", "SearchMission", "Track",
-           "default_grid", "ELEMENT_S", "MIN_ELEMENTS"]
+__all__ = ["ABANDON", "BoxArea", "CONTINUATION_MARGIN", "Evaluation", "IPOPT_OPTIONS", "MissionResult",
+           "SearchMission", "START_MARGIN", "Track", "default_grid", "ELEMENT_S", "MIN_ELEMENTS"]
