@@ -4,7 +4,7 @@
     infmcm run SCENARIO.py [--case NAME] [--vehicles N] [--n-time N | --element-s S]
                [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs] [--n-samples M]
                [--seed S] [--strategy shorten|time_search|direct]
-               [--meet tighten|relax|none] [--retarget F|none] [--rule sobol|halton|lattice|mc]
+               [--meet tighten|relax|none] [--retarget F|none] [--abandon K,F|none] [--rule sobol|halton|lattice|mc]
                [--out DIR] [--json FILE] [--quiet]
 
 ``run`` solves (or evaluates) one case, prints a results table like the paper's, writes
@@ -79,6 +79,21 @@ def _retarget(text):
     return v
 
 
+def _abandon(text):
+    if text == "none":
+        return text
+    parts = text.split(",")
+    try:
+        k, f = int(parts[0]), float(parts[1])
+        ok = len(parts) == 2 and k >= 1 and f > 1
+    except (ValueError, IndexError):
+        ok = False
+    if not ok:
+        raise argparse.ArgumentTypeError(f"{text} is not K,F (iterations >= 1, a factor > 1, e.g. 40,3) "
+                                         f"nor 'none'")
+    return (k, f)
+
+
 def _seconds(text):
     try:
         v = float(text)
@@ -122,6 +137,10 @@ def _parser():
                           "in-sample risk up (SearchMission.solve(retarget=...), default "
                           "infmcm.mcm.mission.RETARGET), or 'none': by their in-sample risk, "
                           "validated at the pass's end")
+    run.add_argument("--abandon", type=_abandon,
+                     help="K,F: stop a cut plan's re-optimisation once, after K iterations, its "
+                          "in-sample risk is above F x the asked risk (SearchMission.solve(abandon=...), "
+                          "default infmcm.mcm.mission.ABANDON), or 'none': never")
     run.add_argument("--rule", choices=tuple(RULES),
                      help="sample rule of the optimisation (infmcm.sampling.RULES; default: the "
                           "scenario's, scrambled Sobol' for the bundled ones); lattice needs "
@@ -286,9 +305,10 @@ def main(argv=None) -> int:
                                      ("kernel_states", args.kernel_states),
                                      ("n_samples", args.n_samples), ("seed", args.seed),
                                      ("strategy", args.strategy), ("meet", args.meet),
-                                     ("retarget", args.retarget), ("rule", args.rule))
+                                     ("retarget", args.retarget), ("abandon", args.abandon),
+                                     ("rule", args.rule))
                    if v is not None}
-        for key in ("meet", "retarget"):
+        for key in ("meet", "retarget", "abandon"):
             if options.get(key) == "none":
                 options[key] = None
         case = build_case(scenario, args.scenario, args.case, options)

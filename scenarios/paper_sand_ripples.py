@@ -3,7 +3,7 @@
 Copy this file to write your own scenario: a scenario module exposes ``CASES`` (case
 name -> one-line description) and ``build(case, **options) -> infmcm.mcm.Case``; the
 ``infmcm`` command line passes ``vehicles``, ``n_time``, ``n_samples``, ``seed``,
-``strategy``, ``meet``, ``retarget`` (see :meth:`infmcm.mcm.SearchMission.solve`) and ``rule`` (the
+``strategy``, ``meet``, ``retarget``, ``abandon`` (see :meth:`infmcm.mcm.SearchMission.solve`) and ``rule`` (the
 sample rule, a name in :data:`infmcm.sampling.RULES`), each only when it is given.
 
     infmcm list scenarios/paper_sand_ripples.py
@@ -75,7 +75,7 @@ def mission(vehicles=1, seafloor=None, label="", exposure_nodes="scheme"):
 
 def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorten",
           max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None,
-          kernel_states=None, windows=None, time_factor=None, retarget="default"):
+          kernel_states=None, windows=None, time_factor=None, retarget="default", abandon="default"):
     # case 3's continuation: ripple ``windows`` (rad, wide to narrow) and ``time_factor``
     # (x the flat-floor time), default CONTINUATION and CONTINUATION_TIME_FACTOR
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
@@ -89,6 +89,8 @@ def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorte
         options["kernel_states"] = kernel_states
     if retarget != "default":  # else SearchMission.solve's default (mission.RETARGET)
         options["retarget"] = retarget
+    if abandon != "default":  # else SearchMission.solve's default (mission.ABANDON)
+        options["abandon"] = abandon
     ref = PAPER.get(vehicles, {}).get(case, {})
     nodes = {} if exposure_nodes is None else {"exposure_nodes": exposure_nodes}
     case1 = Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor", **nodes)],

@@ -69,7 +69,7 @@ def mission(vehicles=N_VEHICLES, floor=None, label="", exposure_nodes="scheme"):
 
 def build(case, vehicles=N_VEHICLES, n_time=None, n_samples=512, seed=0, strategy="shorten",
           max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None,
-          kernel_states=None, retarget="default"):
+          kernel_states=None, retarget="default", abandon="default"):
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
     # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
@@ -81,6 +81,8 @@ def build(case, vehicles=N_VEHICLES, n_time=None, n_samples=512, seed=0, strateg
         options["kernel_states"] = kernel_states
     if retarget != "default":  # else SearchMission.solve's default (mission.RETARGET)
         options["retarget"] = retarget
+    if abandon != "default":  # else SearchMission.solve's default (mission.ABANDON)
+        options["abandon"] = abandon
     nodes = {} if exposure_nodes is None else {"exposure_nodes": exposure_nodes}
     if case == "1":
         return Case("1", CASES["1"], stages=[mission(vehicles, label="flat floor", **nodes)],

@@ -327,6 +327,9 @@ def test_parser_accepts_the_rules_and_exposure_nodes():
     assert parse(["run", SCENARIO, "--case", "1", "--retarget", "0.7"]).retarget == 0.7
     assert parse(["run", SCENARIO, "--case", "1", "--retarget", "none"]).retarget == "none"
     assert parse(["run", SCENARIO, "--case", "1"]).retarget is None
+    assert parse(["run", SCENARIO, "--case", "1", "--abandon", "60,2.5"]).abandon == (60, 2.5)
+    assert parse(["run", SCENARIO, "--case", "1", "--abandon", "none"]).abandon == "none"
+    assert parse(["run", SCENARIO, "--case", "1"]).abandon is None
 
 
 @pytest.mark.parametrize("flag, bad, choices", [
@@ -350,6 +353,8 @@ def test_a_bad_choice_exits_2_naming_the_flag_and_the_choices(flag, bad, choices
     (["--kernel-states", "inputs"], {"kernel_states": "inputs"}),
     (["--retarget", "none"], {"retarget": None}),
     (["--retarget", "0.7"], {"retarget": 0.7}),
+    (["--abandon", "none"], {"abandon": None}),
+    (["--abandon", "60,2.5"], {"abandon": (60, 2.5)}),
     ([], {}),  # not given: not passed, the scenario's default holds
 ])
 def test_cli_passes_the_rule_to_build_only_when_given(argv, options, monkeypatch, capsys):
@@ -477,7 +482,8 @@ def test_scenario_build_sets_exposure_nodes_on_every_stage(path):
 
 
 @pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
-@pytest.mark.parametrize("key, given", [("kernel_states", "inputs"), ("retarget", None), ("retarget", 0.7)])
+@pytest.mark.parametrize("key, given", [("kernel_states", "inputs"), ("retarget", None), ("retarget", 0.7),
+                                        ("abandon", None), ("abandon", (60, 2.5))])
 def test_scenario_build_passes_solve_options_to_every_solve_only_when_given(path, key, given):
     sc = load_scenario(path)
     for case_name in sc.CASES:
@@ -487,6 +493,15 @@ def test_scenario_build_passes_solve_options_to_every_solve_only_when_given(path
             assert (key in solved.solve_options) == present
             if present:
                 assert solved.solve_options[key] == given
+
+
+@pytest.mark.parametrize("bad", ["40", "0,3", "40,1", "40,3,1", "x,3"])
+def test_a_bad_abandon_exits_2_naming_the_flag(bad, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", SCENARIO, "--case", "1", "--abandon", bad])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "--abandon" in err and "K,F" in err and "'none'" in err
 
 
 @pytest.mark.parametrize("bad", ["0", "1.5", "half"])
