@@ -495,22 +495,16 @@ def test_scenario_build_passes_solve_options_to_every_solve_only_when_given(path
                 assert solved.solve_options[key] == given
 
 
-@pytest.mark.parametrize("bad", ["40", "0,3", "40,1", "40,3,1", "x,3"])
-def test_a_bad_abandon_exits_2_naming_the_flag(bad, capsys):
+@pytest.mark.parametrize("flag, bad, says", [
+    *(("--retarget", bad, "(0, 1]") for bad in ("0", "1.5", "half")),
+    *(("--abandon", bad, "K,F") for bad in ("40", "0,3", "40,1", "40,3,1", "x,3")),
+])
+def test_a_bad_retarget_or_abandon_exits_2_naming_the_flag(flag, bad, says, capsys):
     with pytest.raises(SystemExit) as exc:
-        main(["run", SCENARIO, "--case", "1", "--abandon", bad])
+        main(["run", SCENARIO, "--case", "1", flag, bad])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "--abandon" in err and "K,F" in err and "'none'" in err
-
-
-@pytest.mark.parametrize("bad", ["0", "1.5", "half"])
-def test_a_bad_retarget_exits_2_naming_the_flag(bad, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["run", SCENARIO, "--case", "1", "--retarget", bad])
-    assert exc.value.code == 2
-    err = capsys.readouterr().err
-    assert "--retarget" in err and "(0, 1]" in err and "'none'" in err
+    assert flag in err and says in err and "'none'" in err
 
 
 def test_paper_scenario_case_3_continuation_windows_and_time_factor():
