@@ -617,14 +617,12 @@ class IntegratedStatesKernel:
         b = Cg[-1, :].copy() if N else np.zeros(Cg.shape[1])
         eq = Cg == b[None, :]
         trailing = np.where(eq.all(axis=0), N, np.argmax(~eq[::-1], axis=0))
-        self._cg_r = (N - trailing).astype(int)
+        self._cg_r = (N - trailing).astype(np.int64)  # the first row of each column's far part
         self._cg_b = b
         near = Cg * (np.arange(N)[:, None] < self._cg_r[None, :])
         self._cg_nearT = sparse.csr_matrix(near.T)
-        self._cg_r = self._cg_r.astype(np.int64)
-        self._cg_indptr = self._cg_nearT.indptr.astype(np.int64)
+        self._cg_indptr = self._cg_nearT.indptr.astype(np.int64)  # the compiled helper's types
         self._cg_indices = self._cg_nearT.indices.astype(np.int64)
-        self._cg_nearT.data = np.ascontiguousarray(self._cg_nearT.data, dtype=float)
 
     def _cg_rows(self, A):
         """Cg^T A (Nc, M) for A (N, M), by :meth:`_cg_parts` (compiled:
@@ -632,9 +630,8 @@ class IntegratedStatesKernel:
         from . import compiled
 
         out = np.empty((self.Cg.shape[1], A.shape[1]))
-        nt = self._cg_nearT
-        compiled.helpers().integrated_rows(np.ascontiguousarray(A), self._cg_b, self._cg_r,
-                                           self._cg_indptr, self._cg_indices, nt.data, out)
+        compiled.helpers().integrated_rows(np.ascontiguousarray(A), self._cg_b, self._cg_r, self._cg_indptr,
+                                           self._cg_indices, self._cg_nearT.data, out)
         return out
 
     def _projected_gradients(self, gg, grads, outer):
