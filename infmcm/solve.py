@@ -32,7 +32,8 @@ class IterationLog:
 
 
 class _Progress:
-    """IPOPT's intermediate callback: records, prints, and enforces the time limit."""
+    """IPOPT's intermediate callback: records, prints, enforces the time limit and asks the
+    stop rule."""
 
     def __init__(self, stream, time_limit, every, stop=None):
         self.stream = stream
