@@ -2,7 +2,8 @@
 
     .venv/bin/python benchmarks/iteration_profile.py [--vehicles 1] [--n-samples 512] [--iterations 60]
         [--element-s 40] [--exposure-nodes scheme|ends] [--kernel-states integrated|inputs]
-        [--keep-derivatives] [--mission-time T]
+        [--keep-derivatives] [--mission-time T] [--seed 0] [--kernel-hessian saddle_free|exact]
+        [--max-soc K]
 
 Builds the paper's case-1 fixed-time risk minimisation (flat floor) at the first
 solve's mission time (``SearchMission.initial_mission_time``) on the default time grid
@@ -24,6 +25,11 @@ kernel's own ``evaluate`` (value, gradient, structured Hessian) at the start poi
 ``--kernel-states``: the solve's ``kernel_states`` (default 'integrated').
 ``--mission-time``: the fixed time (default the first solve's,
 ``SearchMission.initial_mission_time``: 2454.37 s since ed18cee, 2841.90 s before).
+``--seed``: the Sobol' rule's seed (default 0). ``--kernel-hessian``: the solve's
+``kernel_hessian`` (default the mission's for a solve from the spiral,
+``KERNEL_HESSIAN[0]``: 'saddle_free'). ``--max-soc``: IPOPT's max_soc (default
+:func:`infmcm.solve.solve`'s: 0 where a kernel is IPOPT's objective, as here; IPOPT's
+own default is 4).
 ``--keep-derivatives``: the solve's ``eliminate_derivatives=False`` (the derivative
 values IPOPT variables with their discretisation equations, the form before
 2026-12-18; the problem size printed shows the difference).
@@ -57,20 +63,22 @@ SIZES = ["Total number of variables", "Total number of equality constraints",
 
 
 def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", kernel_states="integrated",
-        keep_derivatives=False, mission_time=None):
+        keep_derivatives=False, mission_time=None, seed=0, kernel_hessian=None, max_soc=None):
     import paper_sand_ripples as paper
 
-    from infmcm.mcm.mission import IPOPT_OPTIONS, default_grid
+    from infmcm.mcm.mission import IPOPT_OPTIONS, KERNEL_HESSIAN, default_grid
     from infmcm.sampling import Sobol
 
     mission = paper.mission(vehicles)._copy(exposure_nodes=exposure_nodes)
     tf = mission.initial_mission_time() if mission_time is None else mission_time
     model = mission.build("min_risk", mission_time_s=tf)
     grid = default_grid(tf, element_s)
-    samples = Sobol(n_samples, seed=0)
+    samples = Sobol(n_samples, seed=seed)
+    soc = {} if max_soc is None else {"max_soc": max_soc}
     res = model.solve(time=grid, samples=samples, measure_form="kernel", kernel_states=kernel_states,
+                      kernel_hessian=kernel_hessian or KERNEL_HESSIAN[0],
                       eliminate_derivatives=not keep_derivatives, progress=False, check=False, tee=True,
-                      options={**IPOPT_OPTIONS, "max_iter": iterations,
+                      options={**IPOPT_OPTIONS, **soc, "max_iter": iterations,
                                "print_timing_statistics": "yes", "print_level": 5})
     wall = 1e3 * res.seconds["ipopt_iterations"] / max(1, res.iterations)
     print(f"PROFILE_RESULT iterations={res.iterations} mission_time_s={tf:.2f} wall_ms={wall:.1f} "
@@ -107,25 +115,36 @@ def main(argv=None):
                     help="keep the derivative values as IPOPT variables (eliminate_derivatives=False)")
     ap.add_argument("--mission-time", type=float, default=None,
                     help="the fixed mission time in s (default the first solve's)")
+    ap.add_argument("--seed", type=int, default=0, help="the Sobol' rule's seed")
+    ap.add_argument("--kernel-hessian", choices=("saddle_free", "exact"), default=None,
+                    help="the solve's kernel_hessian (default the mission's KERNEL_HESSIAN[0])")
+    ap.add_argument("--max-soc", type=int, default=None,
+                    help="IPOPT's max_soc (default solve()'s: 0 for a kernel objective)")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.iterations < 1 or args.n_samples < 1 or args.vehicles < 1:
         ap.error("--iterations, --n-samples and --vehicles must be positive")
     if args.mission_time is not None and not args.mission_time > 0:
         ap.error("--mission-time must be positive")
+    if args.max_soc is not None and args.max_soc < 0:
+        ap.error("--max-soc must be >= 0")
     if element_s_of(ap, args) is None:
         from infmcm.mcm.mission import ELEMENT_S
 
         args.element_s = ELEMENT_S
     if args.one:
         one(args.vehicles, args.n_samples, args.iterations, args.element_s, args.exposure_nodes,
-            args.kernel_states, args.keep_derivatives, args.mission_time)
+            args.kernel_states, args.keep_derivatives, args.mission_time, args.seed,
+            args.kernel_hessian, args.max_soc)
         return 0
     cmd = [sys.executable, os.path.abspath(__file__), "--one", "--vehicles", str(args.vehicles),
            "--n-samples", str(args.n_samples), "--iterations", str(args.iterations),
            "--element-s", repr(args.element_s), "--exposure-nodes", args.exposure_nodes,
-           "--kernel-states", args.kernel_states] + (["--keep-derivatives"] if args.keep_derivatives else []) \
-        + ([] if args.mission_time is None else ["--mission-time", repr(args.mission_time)])
+           "--kernel-states", args.kernel_states, "--seed", str(args.seed)] \
+        + (["--keep-derivatives"] if args.keep_derivatives else []) \
+        + ([] if args.mission_time is None else ["--mission-time", repr(args.mission_time)]) \
+        + ([] if args.kernel_hessian is None else ["--kernel-hessian", args.kernel_hessian]) \
+        + ([] if args.max_soc is None else ["--max-soc", str(args.max_soc)])
     proc = subprocess.run(cmd, capture_output=True, text=True)
     text = proc.stdout
     got = re.search(r"PROFILE_RESULT iterations=(\d+) mission_time_s=([\d.]+) wall_ms=([\d.]+) "
@@ -137,7 +156,9 @@ def main(argv=None):
     its = int(got.group(1))
     print(f"case 1, {args.vehicles} vehicle(s), fixed time {got.group(2)} s from the spiral, "
           f"elements of at most {args.element_s:g} s, exposure on the {args.exposure_nodes!r} nodes, "
-          f"{args.n_samples} Sobol' samples, kernel_states {args.kernel_states!r}, derivative values "
+          f"{args.n_samples} Sobol' samples (seed {args.seed}), kernel_states {args.kernel_states!r}, "
+          f"kernel_hessian {args.kernel_hessian or 'default'!r}, max_soc "
+          f"{'default' if args.max_soc is None else args.max_soc}, derivative values "
           f"{'kept' if args.keep_derivatives else 'eliminated'}: {got.group(4)} after "
           f"{its} IPOPT iterations, risk {got.group(5)}, {got.group(3)} ms an iteration (wall clock), "
           f"IPOPT's set-up (PyNumero's model, before the first iteration) {got.group(6)} s, the "

@@ -94,6 +94,15 @@ def _abandon(text):
     return (k, f)
 
 
+def _hessians(text):
+    names = ("exact", "saddle_free")
+    parts = text.split(",")
+    if not (1 <= len(parts) <= 2 and all(h in names for h in parts)):
+        raise argparse.ArgumentTypeError(f"{text} is not 'exact', 'saddle_free' nor a pair of them "
+                                         "(from the spiral, from a plan), e.g. saddle_free,exact")
+    return parts[0] if len(parts) == 1 else tuple(parts)
+
+
 def _seconds(text):
     try:
         v = float(text)
@@ -126,6 +135,12 @@ def _parser():
                           "from the headings; the default), 'driven' (the headings too, from the "
                           "rudders) or 'inputs' (x, y, heading all inputs); "
                           "SearchMission.solve(kernel_states=...)")
+    run.add_argument("--kernel-hessian", type=_hessians, metavar="H[,H]",
+                     help="the Hessian the risk kernel hands IPOPT: 'exact' (the kernel's own) or "
+                          "'saddle_free' (its eigenvalues' absolute values), for every solve, or a "
+                          "pair for the solves from the spiral and those from a plan "
+                          "(SearchMission.solve(kernel_hessian=...), default "
+                          "infmcm.mcm.mission.KERNEL_HESSIAN: saddle_free,exact)")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
     run.add_argument("--seed", type=int)
     run.add_argument("--strategy", choices=STRATEGIES,
@@ -303,6 +318,7 @@ def main(argv=None) -> int:
                                      ("element_s", args.element_s),
                                      ("exposure_nodes", args.exposure_nodes),
                                      ("kernel_states", args.kernel_states),
+                                     ("kernel_hessian", args.kernel_hessian),
                                      ("n_samples", args.n_samples), ("seed", args.seed),
                                      ("strategy", args.strategy), ("meet", args.meet),
                                      ("retarget", args.retarget), ("abandon", args.abandon),

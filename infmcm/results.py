@@ -123,6 +123,7 @@ class Results:
             rules={p.name: tr.rules[p].describe() for p in m.random_parameters},
             kernels={_measure_label(meas): kern.describe()
                      + ("; IPOPT's objective itself" if key == tr.objective_kernel else "")
+                     + ("; saddle-free Hessian" if tr.kernel_hessian == "saddle_free" else "")
                      for key, (meas, _, kern) in tr.kernels.items()},
         )
 

@@ -177,6 +177,7 @@ def solve(
     check=True,
     blas_threads=1,
     stop=None,
+    kernel_hessian="exact",
 ):
     """Transcribe ``model`` and solve it with IPOPT.
 
@@ -208,6 +209,13 @@ def solve(
         IPOPT variables with their equations (the form before 2026-12-18).
     options : dict
         IPOPT options passed through unchanged (``max_iter``, ``tol``, ``mu_strategy``...).
+        One default differs from IPOPT's: where a measure kernel is IPOPT's objective
+        itself, ``max_soc`` is 0 (no second-order corrections) unless given. Each
+        correction is another trial point, a full evaluation of the kernel over its
+        grid, and on the paper's fixed-time missions (the risk such a kernel) they
+        tripled the iterations of a first solve with the saddle-free Hessian and cost
+        iterations with the exact one too (README *Transcription*, "The saddle-free
+        Hessian"); a lifted or expanded measure keeps IPOPT's default.
     time_limit : float
         Seconds of IPOPT time after which the solve stops with status TIME_LIMIT.
     warm_start : Results
@@ -232,6 +240,18 @@ def solve(
         message (a rule that knows when an iterate has no use, such as
         :meth:`SearchMission.solve <infmcm.mcm.mission.SearchMission.solve>`'s
         ``abandon``).
+    kernel_hessian : "exact" | "saddle_free"
+        The Hessian each measure kernel hands IPOPT. "exact" (default): the kernel's own.
+        "saddle_free": its dense Hessian H = V Lambda V^T (times the objective factor or
+        the constraint multiplier IPOPT gives) replaced by V |Lambda| V^T
+        (:func:`~infmcm.transcribe.kernels.saddle_free`): positive semidefinite, so
+        IPOPT needs no inertia correction for the kernel's negative curvature (one
+        factorisation an iteration where it had two or three), and its steps follow
+        a negative curvature downhill instead of being shortened by a shift of the
+        whole spectrum. The values and gradients stay exact, so a converged point is a
+        KKT point all the same; the convergence near it is no longer quadratic where
+        H is indefinite there. On the paper's case 1 from the spiral it found lower
+        risks in fewer iterations (README *Transcription*, "The saddle-free Hessian").
     """
     opts = dict(options or {})
     # IPOPT relaxes bounds by bound_relax_factor while it iterates; project the final point
@@ -258,18 +278,21 @@ def solve(
     with limits:  # the transcription evaluates the kernels too (their start values)
         return _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kernel_states,
                                      time_limit, warm_start, progress, progress_every, tee, check,
-                                     eliminate_derivatives, stop)
+                                     eliminate_derivatives, stop, kernel_hessian)
 
 
 def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kernel_states, time_limit,
                           warm_start, progress, progress_every, tee, check, eliminate_derivatives=True,
-                          stop=None):
+                          stop=None, kernel_hessian="exact"):
     from .results import Results
     from .transcribe.pyomo_model import transcribe
 
     t0 = _time.perf_counter()
     tr = transcribe(model, time=time, samples=samples, measure_form=measure_form, warm_start=warm_start,
-                    kernel_states=kernel_states, eliminate_derivatives=eliminate_derivatives)
+                    kernel_states=kernel_states, eliminate_derivatives=eliminate_derivatives,
+                    kernel_hessian=kernel_hessian)
+    if "max_soc" not in opts and tr.objective_kernel is not None:
+        opts["max_soc"] = 0
     transcribe_s = _time.perf_counter() - t0
 
     stream = None
@@ -292,6 +315,7 @@ def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, kern
     solve_s = _time.perf_counter() - t1
     if error is None:
         tr.refresh_kernel_values()
+        tr.refresh_formed_states()
         tr.refresh_derivative_values()
     if stream is not None and stream is not sys.stdout:
         stream.close()

@@ -75,7 +75,7 @@ def mission(vehicles=1, seafloor=None, label="", exposure_nodes="scheme"):
 
 def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorten",
           max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None,
-          kernel_states=None, windows=None, time_factor=None, retarget="default", abandon="default"):
+          kernel_states=None, kernel_hessian=None, windows=None, time_factor=None, retarget="default", abandon="default"):
     # case 3's continuation: ripple ``windows`` (rad, wide to narrow) and ``time_factor``
     # (x the flat-floor time), default CONTINUATION and CONTINUATION_TIME_FACTOR
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
@@ -87,6 +87,8 @@ def build(case, vehicles=1, n_time=None, n_samples=512, seed=0, strategy="shorte
         options["element_s"] = float(element_s)
     if kernel_states is not None:  # else SearchMission.solve's default ('integrated')
         options["kernel_states"] = kernel_states
+    if kernel_hessian is not None:  # else SearchMission.solve's default (mission.KERNEL_HESSIAN)
+        options["kernel_hessian"] = kernel_hessian
     if retarget != "default":  # else SearchMission.solve's default (mission.RETARGET)
         options["retarget"] = retarget
     if abandon != "default":  # else SearchMission.solve's default (mission.ABANDON)

@@ -69,7 +69,7 @@ def mission(vehicles=N_VEHICLES, floor=None, label="", exposure_nodes="scheme"):
 
 def build(case, vehicles=N_VEHICLES, n_time=None, n_samples=512, seed=0, strategy="shorten",
           max_steps=8, meet="tighten", rule="sobol", element_s=None, exposure_nodes=None,
-          kernel_states=None, retarget="default", abandon="default"):
+          kernel_states=None, kernel_hessian=None, retarget="default", abandon="default"):
     # the optimisation's samples: rule (infmcm.sampling.RULES) with n_samples points and
     # seed; n_samples and seed stay in the options for reporting and the validation seeds
     options = {"n_time": n_time, "n_samples": n_samples, "seed": seed, "strategy": strategy,
@@ -79,6 +79,8 @@ def build(case, vehicles=N_VEHICLES, n_time=None, n_samples=512, seed=0, strateg
         options["element_s"] = float(element_s)
     if kernel_states is not None:  # else SearchMission.solve's default ('integrated')
         options["kernel_states"] = kernel_states
+    if kernel_hessian is not None:  # else SearchMission.solve's default (mission.KERNEL_HESSIAN)
+        options["kernel_hessian"] = kernel_hessian
     if retarget != "default":  # else SearchMission.solve's default (mission.RETARGET)
         options["retarget"] = retarget
     if abandon != "default":  # else SearchMission.solve's default (mission.ABANDON)

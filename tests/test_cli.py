@@ -324,6 +324,11 @@ def test_parser_accepts_the_rules_and_exposure_nodes():
     for name in ("integrated", "driven", "inputs"):
         assert parse(["run", SCENARIO, "--case", "1", "--kernel-states", name]).kernel_states == name
     assert parse(["run", SCENARIO, "--case", "1"]).kernel_states is None
+    for name in ("exact", "saddle_free"):
+        assert parse(["run", SCENARIO, "--case", "1", "--kernel-hessian", name]).kernel_hessian == name
+    assert parse(["run", SCENARIO, "--case", "1", "--kernel-hessian", "exact,saddle_free"]
+                 ).kernel_hessian == ("exact", "saddle_free")
+    assert parse(["run", SCENARIO, "--case", "1"]).kernel_hessian is None
     assert parse(["run", SCENARIO, "--case", "1", "--retarget", "0.7"]).retarget == 0.7
     assert parse(["run", SCENARIO, "--case", "1", "--retarget", "none"]).retarget == "none"
     assert parse(["run", SCENARIO, "--case", "1"]).retarget is None
@@ -351,6 +356,7 @@ def test_a_bad_choice_exits_2_naming_the_flag_and_the_choices(flag, bad, choices
     (["--element-s", "60"], {"element_s": 60.0}),
     (["--exposure-nodes", "ends"], {"exposure_nodes": "ends"}),
     (["--kernel-states", "inputs"], {"kernel_states": "inputs"}),
+    (["--kernel-hessian", "exact"], {"kernel_hessian": "exact"}),
     (["--retarget", "none"], {"retarget": None}),
     (["--retarget", "0.7"], {"retarget": 0.7}),
     (["--abandon", "none"], {"abandon": None}),
@@ -482,7 +488,8 @@ def test_scenario_build_sets_exposure_nodes_on_every_stage(path):
 
 
 @pytest.mark.parametrize("path", [SCENARIO, QUADRILATERAL], ids=["paper", "quadrilateral"])
-@pytest.mark.parametrize("key, given", [("kernel_states", "inputs"), ("retarget", None), ("retarget", 0.7),
+@pytest.mark.parametrize("key, given", [("kernel_states", "inputs"), ("kernel_hessian", "exact"),
+                                        ("retarget", None), ("retarget", 0.7),
                                         ("abandon", None), ("abandon", (60, 2.5))])
 def test_scenario_build_passes_solve_options_to_every_solve_only_when_given(path, key, given):
     sc = load_scenario(path)
@@ -496,15 +503,17 @@ def test_scenario_build_passes_solve_options_to_every_solve_only_when_given(path
 
 
 @pytest.mark.parametrize("flag, bad, says", [
-    *(("--retarget", bad, "(0, 1]") for bad in ("0", "1.5", "half")),
-    *(("--abandon", bad, "K,F") for bad in ("40", "0,3", "40,1", "40,3,1", "x,3")),
+    *(("--retarget", bad, ("(0, 1]", "'none'")) for bad in ("0", "1.5", "half")),
+    *(("--abandon", bad, ("K,F", "'none'")) for bad in ("40", "0,3", "40,1", "40,3,1", "x,3")),
+    *(("--kernel-hessian", bad, ("'exact', 'saddle_free'", "a pair")) for bad in ("convex", "exact,",
+                                                                               "exact,exact,exact")),
 ])
-def test_a_bad_retarget_or_abandon_exits_2_naming_the_flag(flag, bad, says, capsys):
+def test_a_bad_retarget_abandon_or_kernel_hessian_exits_2_naming_the_flag(flag, bad, says, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["run", SCENARIO, "--case", "1", flag, bad])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert flag in err and says in err and "'none'" in err
+    assert flag in err and all(text in err for text in says)
 
 
 def test_paper_scenario_case_3_continuation_windows_and_time_factor():

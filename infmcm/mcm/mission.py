@@ -30,6 +30,7 @@ from ..dsl import (Constraint, InfiniteModel, InfiniteParameter, InfiniteVar, In
 from ..dsl.measures import INTEGRAL_NODES
 from ..errors import ModelError
 from ..sampling import MonteCarlo, SampleRule, Sobol
+from ..transcribe.kernels import KERNEL_HESSIANS
 from ..transcribe.options import Collocation
 from ..transcribe.quadrature import cumulative_matrix
 from .seafloor import SeaFloor
@@ -188,6 +189,12 @@ ABANDON = (40, 3.0)
 #: IPOPT options of every fixed-time solve of :meth:`SearchMission.solve`, under its
 #: ``options`` (which override them).
 IPOPT_OPTIONS = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
+
+#: The Hessians the risk kernel hands IPOPT in the solves of :meth:`SearchMission.solve`
+#: (``kernel_hessian``; :func:`infmcm.solve.solve`): (solves from the spiral, solves
+#: from a plan). Since 2026-12-20 the saddle-free Hessian from the spiral ('exact' for
+#: every solve before; README, *Transcription*, "The saddle-free Hessian").
+KERNEL_HESSIAN = ("saddle_free", "exact")
 
 #: The first solve's mission time (:meth:`SearchMission.initial_mission_time`) over the
 #: sweep-width time (1 - R) A / (W V n) (:meth:`SearchMission.sweep_time`). 0.95 since
@@ -478,7 +485,8 @@ class SearchMission:
               measure_form="auto", meet="tighten", meet_rounds=3, relax_step=0.05,
               meet_max_samples=None, start_time_s=None, element_s=ELEMENT_S, warm_options=None,
               early_stop=None, kernel_states="integrated", blas_threads=1, plan_start="interpolated",
-              eliminate_derivatives=True, retarget=RETARGET, finish="secant", abandon=ABANDON):
+              eliminate_derivatives=True, retarget=RETARGET, finish="secant", abandon=ABANDON,
+              kernel_hessian=KERNEL_HESSIAN):
         """Plan the mission; returns a :class:`MissionResult`.
 
         ``meet`` says how the plan is made to meet the requested risk R on fresh samples,
@@ -551,6 +559,15 @@ class SearchMission:
         False keeps them as IPOPT variables (the form before 2026-12-18).
         ``blas_threads``: the BLAS threads while IPOPT runs (:func:`infmcm.solve.solve`,
         default 1; None leaves them).
+        ``kernel_hessian`` (:func:`infmcm.solve.solve`): the Hessian the risk kernel hands
+        IPOPT, 'exact' (the kernel's own) or 'saddle_free' (its dense Hessian with the
+        eigenvalues' absolute values), one for every solve or a pair (the solves from
+        the spiral, the solves from a plan: a cut, a stretched warm start, a
+        continuation's earlier stage). Default ``KERNEL_HESSIAN`` = ('saddle_free',
+        'exact'): from the spiral the saddle-free Hessian found lower risks in fewer
+        iterations on the paper's cases; from a plan the exact one kept the rippled
+        floor's missions as short (README, *Transcription*, "The saddle-free Hessian").
+        'exact' for every solve was the default before 2026-12-20.
 
         ``plan_start``: how a solve that starts from a plan (a cut, or a stretched warm
         start) gets its start values on its own time grid. 'interpolated' (default): the
@@ -634,6 +651,7 @@ class SearchMission:
         if retarget is not None and not (isinstance(retarget, (int, float)) and 0 < retarget <= 1):
             raise ModelError(f"retarget = {retarget!r}: give a fraction of the asked risk in (0, 1], "
                              "e.g. 0.5, or None")
+        kernel_hessian = self._hessian_pair(kernel_hessian)
         if finish not in FINISHES:
             raise ModelError(f"finish {finish!r}: choose one of {', '.join(map(repr, FINISHES))}")
         if abandon is not None:
@@ -657,7 +675,7 @@ class SearchMission:
                   log=log, measure_form=measure_form, start_time_s=start_time_s,
                   warm_options=warm_options, kernel_states=kernel_states, blas_threads=blas_threads,
                   plan_start=plan_start, eliminate_derivatives=eliminate_derivatives, finish=finish,
-                  abandon=abandon)
+                  abandon=abandon, kernel_hessian=kernel_hessian)
         rule = samples if samples is not None else Sobol(n_samples, seed=seed)
         if not isinstance(rule, SampleRule):
             raise ModelError("samples must be a SampleRule")
@@ -832,7 +850,7 @@ class SearchMission:
                     warm_options=None, early_check=None, early=None, retarget_check=None,
                     finish="secant", kernel_states="integrated",
                     blas_threads=1, plan_start="interpolated", eliminate_derivatives=True,
-                    abandon=None):
+                    abandon=None, kernel_hessian=KERNEL_HESSIAN):
         """One pass of :meth:`solve` (no meeting rounds). ``early_check``,
         ``retarget_check``, ``finish``: see :meth:`_shorten`; ``early`` the dict they
         fill ('checked': (results, validation) pairs), so that the pass's validation is
@@ -855,13 +873,15 @@ class SearchMission:
         kw = dict(time=time, samples=samples, options=opts, progress=progress,
                   time_limit=time_limit, check=check, measure_form=measure_form,
                   kernel_states=kernel_states, eliminate_derivatives=eliminate_derivatives,
-                  grid_for=grid_for,
+                  kernel_hessian=kernel_hessian, grid_for=grid_for,
                   warm_options=warm_options, blas_threads=blas_threads, plan_start=plan_start)
         history = []
         if strategy == "direct":
             model = self.build("min_time", mission_time_s=first_tf)
             res = model.solve(warm_start=ws, **{k: v for k, v in kw.items()
-                                                if k not in ("grid_for", "warm_options", "plan_start")})
+                                                if k not in ("grid_for", "warm_options", "plan_start",
+                                                             "kernel_hessian")},
+                              kernel_hessian=kernel_hessian[0 if ws is None else 1])
             chosen = (model, res)
             history.append((float(res.value(model.tf)), self._risk_of(res, model), res))
             met = res.success
@@ -1047,6 +1067,20 @@ class SearchMission:
         return chosen, True, found
 
     @staticmethod
+    def _hessian_pair(kernel_hessian):
+        """``kernel_hessian`` of :meth:`solve` as (from the spiral, from a plan)."""
+        pair = (kernel_hessian, kernel_hessian) if isinstance(kernel_hessian, str) else kernel_hessian
+        try:
+            ok = len(pair) == 2 and all(isinstance(h, str) and h in KERNEL_HESSIANS for h in pair)
+        except TypeError:
+            ok = False
+        if not ok:
+            raise ModelError(f"kernel_hessian {kernel_hessian!r}: choose one of "
+                             f"{', '.join(map(repr, KERNEL_HESSIANS))}, or a pair of them (the solves "
+                             f"from the spiral, the solves from a plan), e.g. {KERNEL_HESSIAN}")
+        return tuple(pair)
+
+    @staticmethod
     def _abandon_rule(abandon, asked):
         """The ``stop`` rule of a cut plan's re-optimisation (see :meth:`solve`'s
         ``abandon``)."""
@@ -1081,6 +1115,8 @@ class SearchMission:
         """One step of a time strategy: minimise the risk at mission time ``tf`` from
         ``guess`` (a Track, or the spiral) or the ``warm`` results; record and log it."""
         kw = dict(kw)
+        spiral, plan = kw.pop("kernel_hessian", ("exact", "exact"))
+        kw["kernel_hessian"] = spiral if guess is None and warm is None else plan
         grid_for = kw.pop("grid_for", None)
         warm_options = kw.pop("warm_options", None)
         plan_start = kw.pop("plan_start", "interpolated")
@@ -1398,5 +1434,5 @@ def _sweep_width(sensor, V):
     return float(np.trapezoid(1.0 - np.exp(-exposure), lat))
 
 
-__all__ = ["ABANDON", "BoxArea", "CONTINUATION_MARGIN", "Evaluation", "IPOPT_OPTIONS", "MissionResult",
-           "SearchMission", "START_MARGIN", "Track", "default_grid", "ELEMENT_S", "MIN_ELEMENTS"]
+__all__ = ["ABANDON", "BoxArea", "CONTINUATION_MARGIN", "Evaluation", "IPOPT_OPTIONS", "KERNEL_HESSIAN",
+           "MissionResult", "SearchMission", "START_MARGIN", "Track", "default_grid", "ELEMENT_S", "MIN_ELEMENTS"]

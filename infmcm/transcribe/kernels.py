@@ -1066,6 +1066,24 @@ class DrivenStatesKernel:
         return self._cache
 
 
+#: the Hessians a kernel's grey box can hand IPOPT (``transcribe(kernel_hessian=...)``)
+KERNEL_HESSIANS = ("exact", "saddle_free")
+
+
+def saddle_free(H):
+    """V |Lambda| V^T for the symmetric H = V Lambda V^T: the Hessian with each
+    eigenvalue replaced by its absolute value (the saddle-free Newton form of a
+    modified Newton method). It is positive semidefinite and equals H where H is;
+    along a direction of negative curvature the step it gives still descends, as far
+    as a step along a positive curvature of the same size would. A matrix with a
+    non-finite entry is returned as it is (IPOPT then reports the evaluation)."""
+    H = np.asarray(H, dtype=float)
+    if not np.all(np.isfinite(H)):
+        return H
+    lam, V = np.linalg.eigh(H)
+    return (V * np.abs(lam)) @ V.T
+
+
 def grey_box_class():
     """The ExternalGreyBoxModel subclass (imported lazily: PyNumero needs its libraries)."""
     from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxModel
@@ -1076,12 +1094,16 @@ def grey_box_class():
         the NLP's objective itself (no output): IPOPT's line search then measures its
         progress on R, not on the output variable with R in a constraint."""
 
-        def __init__(self, kernel, u0, name, objective=None):
+        def __init__(self, kernel, u0, name, objective=None, hessian="exact"):
+            if hessian not in KERNEL_HESSIANS:
+                raise TranscriptionError(f"kernel '{name}': hessian = {hessian!r}: choose one of "
+                                         f"{', '.join(map(repr, KERNEL_HESSIANS))}")
             self.kernel = kernel
             self._u = np.asarray(u0, dtype=float)
             self._lam = np.zeros(1)
             self._name = name
             self._sign = objective
+            self._hessian = hessian
             self._rows, self._cols = np.tril_indices(kernel.n)
             self._flat = self._rows * kernel.n + self._cols  # np.take: 3x faster than H[rows, cols]
 
@@ -1118,6 +1140,9 @@ def grey_box_class():
 
         def _lower(self, factor, H):
             n = self.kernel.n
+            if self._hessian == "saddle_free":
+                H = saddle_free(factor * np.asarray(H, dtype=float))
+                factor = 1.0
             data = factor * np.take(H, self._flat)
             return sparse.coo_matrix((data, (self._rows, self._cols)), shape=(n, n))
 
@@ -1194,7 +1219,8 @@ def build_kernel_block(t, measure, name, objective=None):
     Model = grey_box_class()
     blk = ExternalGreyBoxBlock()
     t.pyomo.add_component(name, blk)
-    blk.set_external_model(Model(kernel, u0, "value", objective=objective), inputs=inputs)
+    blk.set_external_model(Model(kernel, u0, "value", objective=objective,
+                                 hessian=t.kernel_hessian), inputs=inputs)
     if objective is None:
         out = blk.outputs["value"]
     else:
@@ -1207,5 +1233,5 @@ def build_kernel_block(t, measure, name, objective=None):
     return out, kernel
 
 
-__all__ = ["DrivenStatesKernel", "IntegralExpectationKernel", "IntegratedStatesKernel", "KERNEL_MIN_POINTS",
-           "build_kernel_block", "linear_chain", "match"]
+__all__ = ["DrivenStatesKernel", "IntegralExpectationKernel", "IntegratedStatesKernel", "KERNEL_HESSIANS",
+           "KERNEL_MIN_POINTS", "build_kernel_block", "linear_chain", "match", "saddle_free"]

@@ -66,6 +66,9 @@ class Transcription:
     #: the others (kernels.IntegratedStatesKernel); "driven": also the states of linear
     #: ODEs from their controls (kernels.DrivenStatesKernel); "inputs": every state an input
     kernel_states: str = "integrated"
+    #: the Hessian each measure kernel hands IPOPT: "exact", or "saddle_free" (its
+    #: eigenvalues' absolute values, kernels.saddle_free)
+    kernel_hessian: str = "exact"
     samples: dict = field(default_factory=dict)  #: RandomParameter -> Samples
     vars: dict = field(default_factory=dict)  #: Var / InfiniteVar / Parameter -> Pyomo
     derivs: dict = field(default_factory=dict)  #: (var, wrt) key -> DerivativeVar
@@ -79,6 +82,10 @@ class Transcription:
     #: id(derivative value) -> (its Pyomo var, the linear expression in the states that
     #: replaced it, its deactivated discretisation equation) (:func:`eliminate_derivatives_of`)
     eliminated: dict = field(default_factory=dict)
+    #: (equations, variables) of the states measure kernels form inside themselves that
+    #: left the NLP (:func:`drop_formed_states`): the equations deactivated during the
+    #: solve, the variables set from them after it (:meth:`refresh_formed_states`)
+    formed: tuple = ((), ())
     seconds: dict = field(default_factory=dict)  #: step name -> seconds
     _positions: dict = field(default_factory=dict)  #: InfiniteParameter -> {grid point: exact}
 
@@ -134,6 +141,19 @@ class Transcription:
         v = np.array([np.nan if x.value is None else float(x.value)
                       for x in out.parent_block().inputs.values()])
         out.set_value(float(kernel.value(v)) if np.all(np.isfinite(v)) else None, skip_validation=True)
+
+    def refresh_formed_states(self):
+        """Set the values of the formed states that left the NLP (:func:`drop_formed_states`)
+        by solving their equations, linear in them, at the other variables' current
+        values, and activate the equations again."""
+        cons, dvars = self.formed
+        if not cons:
+            return
+        A, b = _formed_system(cons, dvars)
+        for v, x in zip(dvars, np.linalg.solve(A, b)):
+            v.set_value(float(x), skip_validation=True)
+        for con in cons:
+            con.activate()
 
     def refresh_derivative_values(self):
         """Set each eliminated derivative value to its expression at the states' current
@@ -311,6 +331,85 @@ def eliminate_derivatives_of(t: Transcription):
             obj.set_value(replace_expressions(obj.expr, sub, remove_named_expressions=False))
     for _, _, con in t.eliminated.values():
         con.deactivate()
+
+
+def _formed_system(cons, dvars):
+    """(A, b) with A dvars = b the equations ``cons`` at the other variables' current
+    values, or None where one is not linear in ``dvars`` or a value is missing."""
+    from pyomo.core.expr.visitor import identify_variables
+    from pyomo.repn import generate_standard_repn
+
+    index = {id(v): j for j, v in enumerate(dvars)}
+    others = {id(v): v for con in cons for v in identify_variables(con.body, include_fixed=False)
+              if id(v) not in index}
+    if any(v.value is None for v in others.values()):
+        return None
+    for v in others.values():
+        v.fix()
+    try:
+        A, b = np.zeros((len(cons), len(dvars))), np.zeros(len(cons))
+        for i, con in enumerate(cons):
+            repn = generate_standard_repn(con.body, compute_values=True)
+            if not repn.is_linear():
+                return None
+            for v, c in zip(repn.linear_vars, repn.linear_coefs):
+                A[i, index[id(v)]] += c
+            b[i] = pyo.value(con.upper) - repn.constant
+    finally:
+        for v in others.values():
+            v.unfix()
+    return A, b
+
+
+def drop_formed_states(t: Transcription):
+    """Take out of the NLP the states that measure kernels form inside themselves and
+    nothing else uses: an :class:`~infmcm.transcribe.kernels.IntegratedStatesKernel`
+    integrates such a state (a vehicle's x and y from its heading) by the time scheme
+    from its other inputs, so the state's variables after its first point, held by its
+    own discretised ODE alone (no bound, no objective, no grey-box input, no other
+    equation), decide nothing the kernel reads. Their equations are deactivated for the
+    solve (on the paper's case 1: 250 of 566 equations, the only nonlinear ones, and 250
+    of 629 variables) and the values are solved from them afterwards
+    (:meth:`Transcription.refresh_formed_states`), so the results hold the same discrete
+    solution. Taken out only when those equations are as many as those variables,
+    linear in them, and determine them (a nonsingular system)."""
+    from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxBlock
+    from pyomo.core.expr.visitor import identify_variables
+
+    formed = []
+    for _, _, kern in t.kernels.values():
+        base = kern.base if isinstance(kern, kernels.DrivenStatesKernel) else kern
+        if isinstance(base, kernels.IntegratedStatesKernel):
+            formed += [base.inner.z[k] for k in base.elim]
+    if not formed:
+        return
+    pm = t.pyomo
+    held = {id(v) for blk in pm.component_data_objects(ExternalGreyBoxBlock, descend_into=True)
+            for v in blk.inputs.values()}
+    held |= {id(v) for obj in pm.component_data_objects(pyo.Objective, active=True, descend_into=True)
+             for v in identify_variables(obj.expr)}
+    cand = {}
+    for s in formed:
+        pvars = [t.vars[s]] + [dv for key, dv in t.derivs.items() if key[0] == id(s)]
+        for pv in pvars:
+            for v in pv.values():
+                if not (id(v) in held or v.fixed or v.has_lb() or v.has_ub()):
+                    cand[id(v)] = v
+    cons, used = [], {}
+    for con in pm.component_data_objects(pyo.Constraint, active=True, descend_into=True):
+        mine = [v for v in identify_variables(con.body, include_fixed=False) if id(v) in cand]
+        if mine:
+            cons.append(con)
+            used.update((id(v), v) for v in mine)
+    dvars = list(used.values())
+    if not cons or len(cons) != len(dvars) or not all(con.equality for con in cons):
+        return
+    got = _formed_system(cons, dvars)
+    if got is None or not np.linalg.cond(got[0]) < 1e12:
+        return
+    for con in cons:
+        con.deactivate()
+    t.formed = (tuple(cons), tuple(dvars))
 
 
 def scheme_grid(option, bounds=(0.0, 1.0)):
@@ -723,11 +822,16 @@ def _sample_rules(model, samples):
 
 def transcribe(
     model: InfiniteModel, time=None, samples=None, measure_form="auto", warm_start=None,
-    kernel_states="integrated", eliminate_derivatives=True,
+    kernel_states="integrated", eliminate_derivatives=True, kernel_hessian="exact",
 ) -> Transcription:
     """Build the Pyomo model of ``model`` on the given grid and sample rule
-    (``kernel_states``, ``eliminate_derivatives``: see :func:`infmcm.solve.solve`)."""
+    (``kernel_states``, ``eliminate_derivatives``, ``kernel_hessian``: see
+    :func:`infmcm.solve.solve`)."""
     model.validate()
+    if kernel_hessian not in kernels.KERNEL_HESSIANS:
+        raise ModelError(f"kernel_hessian = {kernel_hessian!r}: choose 'exact' (the measure kernels' "
+                         "Hessians as they are, the default) or 'saddle_free' (each kernel's dense "
+                         "Hessian with its eigenvalues' absolute values)")
     if kernel_states not in KERNEL_STATES:
         raise ModelError(f"kernel_states = {kernel_states!r}: choose 'integrated' (kernels form "
                          "the states the time scheme integrates, the default), 'driven' (and the "
@@ -739,6 +843,7 @@ def transcribe(
         time_options=_time_options(model, time),
         rules=_sample_rules(model, samples),
         kernel_states=kernel_states,
+        kernel_hessian=kernel_hessian,
     )
     writer = PyomoWriter(t)
     steps = [
@@ -753,6 +858,7 @@ def transcribe(
     ]
     if eliminate_derivatives:
         steps.append(("elimination", lambda: eliminate_derivatives_of(t)))
+    steps.append(("formed states", lambda: drop_formed_states(t)))
     for name, step in steps:
         t0 = _time.perf_counter()
         step()

@@ -516,7 +516,8 @@ def test_a_missed_cut_of_an_earlier_plan_is_cut_half_as_far(monkeypatch):
 
 def _worst_residuals(mission, track, T, grid):
     """The largest violation of each constraint family of the transcribed model started
-    from ``track``, the ODEs at tau = 0 (whose derivative no equation ties) left out."""
+    from ``track``, the ODEs at tau = 0 (whose derivative no equation ties) left out; the
+    formed states' equations (out of the NLP, ``Transcription.formed``) too."""
     from pyomo.environ import Constraint, value
 
     from infmcm.transcribe.pyomo_model import transcribe
@@ -524,7 +525,7 @@ def _worst_residuals(mission, track, T, grid):
     model = mission.build("min_risk", mission_time_s=T, guess=track)
     tr = transcribe(model, time=grid, samples=Sobol(8, seed=0), measure_form="kernel")
     worst = {}
-    for c in tr.pyomo.component_data_objects(Constraint, active=True):
+    for c in list(tr.pyomo.component_data_objects(Constraint, active=True)) + list(tr.formed[0]):
         if c.index() == 0.0 and c.parent_component().name[0] == "d":
             continue
         body = value(c.body)
@@ -644,3 +645,41 @@ def test_abandon_reaches_the_cut_re_optimisations_only(monkeypatch):
     mission.solve(n_time=12, n_samples=64, progress=False, max_steps=2, validate=False,
                   measure_form="kernel", meet=None, abandon=None)
     assert len(seen) == 2 and all(s is None for _, s in seen)
+
+
+def test_kernel_hessian_pair_reaches_the_solves_from_the_spiral_and_from_a_plan(monkeypatch):
+    """The solves from the spiral get the first of the mission's kernel_hessian pair
+    (default KERNEL_HESSIAN: saddle-free), those from a plan the second (exact); a name
+    alone goes to every solve; the results say which; a bad value is refused before any
+    solve."""
+    from infmcm.mcm.mission import IPOPT_OPTIONS, KERNEL_HESSIAN
+
+    seen = []
+    real = SearchMission._fixed_time_solve
+
+    def recording(self, tf, guess, warm, kw, history, log, label):
+        out = real(self, tf, guess, warm, kw, history, log, label)
+        text = " ".join(out[1].kernels.values())
+        seen.append((guess is None and warm is None, "saddle-free Hessian" in text))
+        return out
+
+    monkeypatch.setattr(SearchMission, "_fixed_time_solve", recording)
+    mission = small_mission()
+    kw = dict(n_time=12, n_samples=64, progress=False, max_steps=2, validate=False,
+              measure_form="kernel", meet=None)
+    r = mission.solve(**kw)
+    assert KERNEL_HESSIAN == ("saddle_free", "exact")
+    assert seen[0] == (True, True) and len(seen) >= 2
+    assert all(sf == spiral for spiral, sf in seen)  # saddle-free exactly where from the spiral
+    # solve()'s default for a kernel that is IPOPT's objective, not the mission's
+    assert r.results.options["max_soc"] == 0 and "max_soc" not in IPOPT_OPTIONS
+    for given, want in (("exact", False), ("saddle_free", True), (("exact", "saddle_free"), None)):
+        seen.clear()
+        mission.solve(**kw, kernel_hessian=given)
+        assert len(seen) >= 2
+        assert all(sf == (want if want is not None else not spiral) for spiral, sf in seen)
+    seen.clear()
+    for bad in ("convex", ("exact",), ("exact", "convex"), None, 3):
+        with pytest.raises(ModelError, match="kernel_hessian .*'exact', 'saddle_free'.*a pair"):
+            mission.solve(**kw, kernel_hessian=bad)
+    assert seen == []

@@ -457,3 +457,54 @@ def test_a_kernel_with_no_integrated_state_gets_the_chain_too(check_derivatives)
                       sym_atol=1e-13 * np.abs(kern.evaluate(w)[2]).max())
     _, _, integ, _ = _driven(m, kernel_states="integrated")
     assert type(integ) is kernels.IntegralExpectationKernel  # no wrapper without a chain's use
+
+
+# ---------------------------------------------------------------- formed states out of the NLP
+@pytest.mark.parametrize("eliminate", [True, False])
+def test_formed_states_leave_the_nlp_and_are_solved_back(eliminate):
+    """x and y, formed inside the kernel and used by nothing else, leave the NLP with
+    their ODEs; after a solve their values solve those equations again."""
+    from pyomo.contrib.pynumero.interfaces.pyomo_grey_box_nlp import PyomoNLPWithGreyBoxBlocks
+
+    t = transcribe(vehicle_model(), **GRID, kernel_states="integrated", eliminate_derivatives=eliminate)
+    cons, dvars = t.formed
+    # with the derivative values kept, their discretisation equations go too
+    want = {"dx", "dy"} | (set() if eliminate else {"dx_dt_disc_eq", "dy_dt_disc_eq"})
+    assert {c.parent_component().name for c in cons} == want and len(cons) == len(dvars)
+    assert not any(c.active for c in cons)
+    first = min(t.grid[next(iter(t.grid))])
+    names = PyomoNLPWithGreyBoxBlocks(t.pyomo).primals_names()
+    assert not any(n.startswith(("x[", "y[")) and not n.endswith(f"[{first}]") for n in names)
+    assert any(n.startswith("psi[") for n in names) and f"x[{first}]" in names
+    # the values solve the equations at other headings too
+    rng = np.random.default_rng(5)
+    for v in t.vars[t.model.psi].values():
+        v.set_value(float(rng.uniform(-1, 1)))
+    t.refresh_formed_states()
+    assert all(c.active for c in cons)
+    for c in cons:
+        assert abs(pyo.value(c.body) - pyo.value(c.upper)) < 1e-10
+
+
+@pytest.mark.parametrize("min_time", [False, True])
+def test_formed_states_out_of_the_nlp_keep_the_optimum(min_time, monkeypatch):
+    from infmcm.transcribe import pyomo_model
+
+    opts = dict(**GRID, progress=False, options={"tol": 1e-10})
+    out = vehicle_model(min_time).solve(**opts)
+    monkeypatch.setattr(pyomo_model, "drop_formed_states", lambda t: None)
+    kept = vehicle_model(min_time).solve(**opts)
+    assert out.success and kept.success
+    assert out.objective == pytest.approx(kept.objective, rel=1e-7)
+    for name in ("x", "y", "psi"):
+        np.testing.assert_allclose(out.value(getattr(out.model, name)), kept.value(getattr(kept.model, name)),
+                                   atol=1e-6)
+
+
+def test_formed_states_stay_where_something_else_uses_them():
+    m = vehicle_model()
+    m.xend = im.Constraint(m.x(1) <= 5)  # another equation holds x at the end
+    t = transcribe(m, **GRID, kernel_states="integrated")
+    assert t.formed == ((), ()) and all(c.active for c in t.pyomo.dx.values())
+    t = transcribe(vehicle_model(), **GRID, kernel_states="inputs")  # x, y kernel inputs
+    assert t.formed == ((), ())

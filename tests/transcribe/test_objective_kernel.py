@@ -104,3 +104,93 @@ def test_objective_and_output_forms_reach_the_same_optimum():
     assert ro.objective == pytest.approx(ro.value(ro.model.risk_expr), rel=1e-9)
     assert ro.objective < risk_model("risk").solve(**GRID, progress=False,
                                                     options={"max_iter": 0}, check=False).objective
+
+
+# ------------------------------------------------------------ the saddle-free Hessian
+def test_saddle_free_is_the_absolute_eigenvalue_form():
+    from infmcm.transcribe.kernels import saddle_free
+
+    rng = np.random.default_rng(7)
+    A = rng.standard_normal((9, 9))
+    H = A + A.T
+    lam, V = np.linalg.eigh(H)
+    assert lam.min() < 0 < lam.max()
+    S = saddle_free(H)
+    np.testing.assert_allclose(S, S.T, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.eigvalsh(S), np.sort(np.abs(lam)), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(S @ V, V * np.abs(lam), atol=1e-10)  # the same eigenvectors
+    P = A @ A.T  # positive semidefinite: unchanged
+    np.testing.assert_allclose(saddle_free(P), P, rtol=1e-10, atol=1e-10)
+    bad = H.copy()
+    bad[2, 3] = np.nan
+    assert np.isnan(saddle_free(bad)[2, 3])  # passed on for IPOPT to report
+
+
+def _indefinite_point(nlp, kern, cols, rng):
+    """Primals near the start where the kernel's Hessian has a negative eigenvalue."""
+    x0 = nlp.get_primals()
+    for _ in range(50):
+        x = x0 + 0.3 * rng.standard_normal(nlp.n_primals())
+        if np.linalg.eigvalsh(kern.evaluate(x[cols])[2]).min() < 0:
+            return x
+    raise AssertionError("no point with negative curvature found")
+
+
+@pytest.mark.parametrize("objective, dual", [("risk", None), ("constrained", 0.7), ("constrained", -0.4)])
+def test_the_saddle_free_hessian_is_what_ipopt_gets(objective, dual):
+    from infmcm.transcribe.kernels import saddle_free
+
+    t = transcribe(risk_model(objective), **GRID, kernel_hessian="saddle_free")
+    ((meas, out, kern),) = t.kernels.values()
+    blk = out.parent_block()
+    nlp = _nlp(t)
+    names = nlp.primals_names()
+    cols = [names.index(v.name) for v in blk.inputs.values()]
+    x = _indefinite_point(nlp, kern, cols, np.random.default_rng(3))
+    nlp.set_primals(x)
+    _, g, H = kern.evaluate(x[cols])
+    # values and gradients stay exact
+    if objective == "risk":
+        np.testing.assert_allclose(nlp.evaluate_grad_objective()[cols], g, rtol=1e-12, atol=1e-15)
+    duals = np.zeros(nlp.n_constraints())
+    if dual is not None:
+        cnames = nlp.constraint_names()
+        duals[[k for k, n in enumerate(cnames) if n.startswith(blk.name) and "value" in n]] = dual
+    nlp.set_duals(duals)
+    nlp.set_obj_factor(0.5)
+    W = nlp.evaluate_hessian_lag().toarray()
+    W = np.tril(W) + np.tril(W, -1).T
+    block = W[np.ix_(cols, cols)]
+    want = 0.5 * saddle_free(H) if dual is None else saddle_free(dual * H)
+    np.testing.assert_allclose(block, want, rtol=1e-10, atol=1e-13)
+    assert np.linalg.eigvalsh(block).min() > -1e-10
+    exact = transcribe(risk_model(objective), **GRID)
+    assert exact.kernel_hessian == "exact" and t.kernel_hessian == "saddle_free"
+
+
+def test_saddle_free_and_exact_solves_reach_a_kkt_point_of_the_same_problem():
+    opts = dict(**GRID, progress=False, options={"tol": 1e-10})
+    re = risk_model("risk").solve(**opts)
+    rs = risk_model("risk").solve(**opts, kernel_hessian="saddle_free")
+    assert re.success and rs.success
+    assert rs.objective == pytest.approx(re.objective, rel=1e-6)
+    np.testing.assert_allclose(rs.value(rs.model.psi), re.value(re.model.psi), atol=1e-4)
+    ((text,),) = [list(rs.kernels.values())]
+    assert text.endswith("; saddle-free Hessian")
+    assert "saddle-free" not in list(re.kernels.values())[0]
+
+
+def test_a_bad_kernel_hessian_is_refused():
+    from infmcm.errors import ModelError
+
+    with pytest.raises(ModelError, match="kernel_hessian = 'convex'.*'exact'.*'saddle_free'"):
+        transcribe(risk_model(), **GRID, kernel_hessian="convex")
+    with pytest.raises(ModelError, match="kernel_hessian"):
+        risk_model().solve(**GRID, progress=False, kernel_hessian=None)
+
+
+def test_no_second_order_corrections_where_a_kernel_is_the_objective_unless_given():
+    opts = dict(**GRID, progress=False)
+    assert risk_model("risk").solve(**opts).options["max_soc"] == 0
+    assert "max_soc" not in risk_model("scaled").solve(**opts).options  # the output form
+    assert risk_model("risk").solve(**opts, options={"max_soc": 2}).options["max_soc"] == 2
