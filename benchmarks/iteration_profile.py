@@ -27,7 +27,7 @@ kernel's own ``evaluate`` (value, gradient, structured Hessian) at the start poi
 ``SearchMission.initial_mission_time``: 2454.37 s since ed18cee, 2841.90 s before).
 ``--seed``: the Sobol' rule's seed (default 0). ``--kernel-hessian``: the solve's
 ``kernel_hessian`` (default the mission's for a solve from the spiral,
-``KERNEL_HESSIAN[0]``: 'saddle_free'). ``--max-soc``: IPOPT's max_soc (default
+``mission.KERNEL_HESSIAN``: 'exact'). ``--max-soc``: IPOPT's max_soc (default
 :func:`infmcm.solve.solve`'s: 0 where a kernel is IPOPT's objective, as here; IPOPT's
 own default is 4).
 ``--keep-derivatives``: the solve's ``eliminate_derivatives=False`` (the derivative
@@ -66,7 +66,7 @@ def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", ker
         keep_derivatives=False, mission_time=None, seed=0, kernel_hessian=None, max_soc=None):
     import paper_sand_ripples as paper
 
-    from infmcm.mcm.mission import IPOPT_OPTIONS, KERNEL_HESSIAN, default_grid
+    from infmcm.mcm.mission import IPOPT_OPTIONS, KERNEL_HESSIAN, SearchMission, default_grid
     from infmcm.sampling import Sobol
 
     mission = paper.mission(vehicles)._copy(exposure_nodes=exposure_nodes)
@@ -76,7 +76,7 @@ def one(vehicles, n_samples, iterations, element_s, exposure_nodes="scheme", ker
     samples = Sobol(n_samples, seed=seed)
     soc = {} if max_soc is None else {"max_soc": max_soc}
     res = model.solve(time=grid, samples=samples, measure_form="kernel", kernel_states=kernel_states,
-                      kernel_hessian=kernel_hessian or KERNEL_HESSIAN[0],
+                      kernel_hessian=kernel_hessian or SearchMission._hessian_pair(KERNEL_HESSIAN)[0],
                       eliminate_derivatives=not keep_derivatives, progress=False, check=False, tee=True,
                       options={**IPOPT_OPTIONS, **soc, "max_iter": iterations,
                                "print_timing_statistics": "yes", "print_level": 5})
@@ -117,7 +117,7 @@ def main(argv=None):
                     help="the fixed mission time in s (default the first solve's)")
     ap.add_argument("--seed", type=int, default=0, help="the Sobol' rule's seed")
     ap.add_argument("--kernel-hessian", choices=("saddle_free", "exact"), default=None,
-                    help="the solve's kernel_hessian (default the mission's KERNEL_HESSIAN[0])")
+                    help="the solve's kernel_hessian (default the mission's KERNEL_HESSIAN)")
     ap.add_argument("--max-soc", type=int, default=None,
                     help="IPOPT's max_soc (default solve()'s: 0 for a kernel objective)")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)

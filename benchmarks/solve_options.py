@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/solve_options.py [--seeds 4] [--first-seed 0]
         [--sets default,noretarget,cutfinish,rt70,inputs,driven,quasi,racetrack,stagecap,win3,win2,tf125,tf150,tf110,tf100,monotone,mono01first,capped,tol1pct,early,early70,dvars,dvars85,dvars70,push,theta1,theta01,e60,e30,ends,ends30,
-        collocated,start100,start095,start090,start085,lbfgs,lbfgsfirst,exact,exactsoc0,sfsoc4] [--case 1]
+        collocated,start100,start095,start090,start085,lbfgs,lbfgsfirst,sfplan,sfall,exact,exactsoc0,sfsoc4] [--case 1]
         [--vehicles 1]
         [--n-time N | --element-s S] [--n-samples 512] [--jobs 1] [--json OUT]
 
@@ -79,12 +79,12 @@ last steps shorten the mission by well under 1 % each. The option sets (``SETS``
 - ``start100``, ``start095``, ``start090``, ``start085`` (case 1): ``start_time_s`` = 1.0, 0.95, 0.9 or 0.85 x the sweep-width
   time (1 - R) A / (W V n) (area A, flat-floor sweep width W, speed V, n vehicles)
   instead of the default first solve's 1.1 x (``SearchMission.initial_mission_time``);
-- ``exact``: ``kernel_hessian`` 'exact' and IPOPT's max_soc 4 (its own default): the
-  risk kernel's exact Hessian in every solve, with second-order corrections, the
-  defaults before 2026-12-20 (since then the saddle-free Hessian from the spiral and
-  the exact one from a plan, ``mission.KERNEL_HESSIAN``, with max_soc 0, ``solve()``'s
-  default where a kernel is IPOPT's objective); ``exactsoc0``: the exact Hessian in every
-  solve, max_soc 0; ``sfsoc4``: the default Hessians with max_soc 4;
+- ``sfplan``: ``kernel_hessian`` ('saddle_free', 'exact'): the saddle-free Hessian in
+  the solves from the spiral, the exact one (``mission.KERNEL_HESSIAN``, the default)
+  in those from a plan; ``sfall``: the saddle-free Hessian in every solve; ``exact``:
+  the exact Hessian with IPOPT's max_soc 4 (its own default; ``solve()`` gives 0 where a
+  kernel is IPOPT's objective); ``exactsoc0``: the exact Hessian, max_soc 0 (the
+  default); ``sfsoc4``: ``sfplan`` with max_soc 4;
 - ``e60``, ``e30``: ``element_s`` 60 or 30 (the default grid's longest element, seconds;
   the default is ``mission.ELEMENT_S`` = 40; 60 was the default before): on one vehicle
   the mission time sets the elements (max(40, ceil(T / element_s))), on two the floor of
@@ -160,9 +160,11 @@ SETS = {
     "start095": {"start_sweep": 0.95},
     "start090": {"start_sweep": 0.9},
     "start085": {"start_sweep": 0.85},
+    "sfplan": {"kernel_hessian": ("saddle_free", "exact")},
+    "sfall": {"kernel_hessian": "saddle_free"},
     "exact": {"kernel_hessian": "exact", "options": {"max_soc": 4}},
     "exactsoc0": {"kernel_hessian": "exact"},
-    "sfsoc4": {"options": {"max_soc": 4}},
+    "sfsoc4": {"kernel_hessian": ("saddle_free", "exact"), "options": {"max_soc": 4}},
 }
 
 

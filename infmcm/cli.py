@@ -140,7 +140,7 @@ def _parser():
                           "'saddle_free' (its eigenvalues' absolute values), for every solve, or a "
                           "pair for the solves from the spiral and those from a plan "
                           "(SearchMission.solve(kernel_hessian=...), default "
-                          "infmcm.mcm.mission.KERNEL_HESSIAN: saddle_free,exact)")
+                          "infmcm.mcm.mission.KERNEL_HESSIAN: exact)")
     run.add_argument("--n-samples", type=_positive, help="samples of the mine position")
     run.add_argument("--seed", type=int)
     run.add_argument("--strategy", choices=STRATEGIES,

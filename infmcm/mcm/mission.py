@@ -190,11 +190,13 @@ ABANDON = (40, 3.0)
 #: ``options`` (which override them).
 IPOPT_OPTIONS = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
 
-#: The Hessians the risk kernel hands IPOPT in the solves of :meth:`SearchMission.solve`
-#: (``kernel_hessian``; :func:`infmcm.solve.solve`): (solves from the spiral, solves
-#: from a plan). Since 2026-12-20 the saddle-free Hessian from the spiral ('exact' for
-#: every solve before; README, *Transcription*, "The saddle-free Hessian").
-KERNEL_HESSIAN = ("saddle_free", "exact")
+#: The Hessian the risk kernel hands IPOPT in the solves of :meth:`SearchMission.solve`
+#: (``kernel_hessian``: one for every solve, or (solves from the spiral, solves from a
+#: plan); :func:`infmcm.solve.solve`). 'exact': ('saddle_free', 'exact') took 20-60 %
+#: less compute over seeds of the paper's cases but gave two vehicles 5 % longer
+#: missions (README, *Transcription*, "The saddle-free Hessian and the formed states
+#: out of the NLP").
+KERNEL_HESSIAN = "exact"
 
 #: The first solve's mission time (:meth:`SearchMission.initial_mission_time`) over the
 #: sweep-width time (1 - R) A / (W V n) (:meth:`SearchMission.sweep_time`). 0.95 since
@@ -563,11 +565,11 @@ class SearchMission:
         IPOPT, 'exact' (the kernel's own) or 'saddle_free' (its dense Hessian with the
         eigenvalues' absolute values), one for every solve or a pair (the solves from
         the spiral, the solves from a plan: a cut, a stretched warm start, a
-        continuation's earlier stage). Default ``KERNEL_HESSIAN`` = ('saddle_free',
-        'exact'): from the spiral the saddle-free Hessian found lower risks in fewer
-        iterations on the paper's cases; from a plan the exact one kept the rippled
-        floor's missions as short (README, *Transcription*, "The saddle-free Hessian").
-        'exact' for every solve was the default before 2026-12-20.
+        continuation's earlier stage). Default ``KERNEL_HESSIAN`` = 'exact'.
+        ('saddle_free', 'exact') took 20-60 % less compute over seeds of the paper's
+        four optimised cases, with missions 0.6-1.9 % shorter on one vehicle and 5 %
+        longer on two (README, *Transcription*, "The saddle-free Hessian and the formed
+        states out of the NLP").
 
         ``plan_start``: how a solve that starts from a plan (a cut, or a stretched warm
         start) gets its start values on its own time grid. 'interpolated' (default): the
@@ -856,6 +858,7 @@ class SearchMission:
         fill ('checked': (results, validation) pairs), so that the pass's validation is
         not computed twice."""
         first_tf = self.initial_mission_time() if start_time_s is None else float(start_time_s)
+        kernel_hessian = self._hessian_pair(kernel_hessian)
         grid_for = None
         if time is None and n_time is None:
             def grid_for(tf):
@@ -1115,7 +1118,7 @@ class SearchMission:
         """One step of a time strategy: minimise the risk at mission time ``tf`` from
         ``guess`` (a Track, or the spiral) or the ``warm`` results; record and log it."""
         kw = dict(kw)
-        spiral, plan = kw.pop("kernel_hessian", ("exact", "exact"))
+        spiral, plan = self._hessian_pair(kw.pop("kernel_hessian", "exact"))
         kw["kernel_hessian"] = spiral if guess is None and warm is None else plan
         grid_for = kw.pop("grid_for", None)
         warm_options = kw.pop("warm_options", None)

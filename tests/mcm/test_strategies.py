@@ -648,10 +648,9 @@ def test_abandon_reaches_the_cut_re_optimisations_only(monkeypatch):
 
 
 def test_kernel_hessian_pair_reaches_the_solves_from_the_spiral_and_from_a_plan(monkeypatch):
-    """The solves from the spiral get the first of the mission's kernel_hessian pair
-    (default KERNEL_HESSIAN: saddle-free), those from a plan the second (exact); a name
-    alone goes to every solve; the results say which; a bad value is refused before any
-    solve."""
+    """The solves from the spiral get the first of a kernel_hessian pair, those from a
+    plan the second; a name alone (the default KERNEL_HESSIAN, 'exact') goes to every
+    solve; the results say which; a bad value is refused before any solve."""
     from infmcm.mcm.mission import IPOPT_OPTIONS, KERNEL_HESSIAN
 
     seen = []
@@ -667,15 +666,15 @@ def test_kernel_hessian_pair_reaches_the_solves_from_the_spiral_and_from_a_plan(
     mission = small_mission()
     kw = dict(n_time=12, n_samples=64, progress=False, max_steps=2, validate=False,
               measure_form="kernel", meet=None)
-    r = mission.solve(**kw)
-    assert KERNEL_HESSIAN == ("saddle_free", "exact")
+    r = mission.solve(**kw, kernel_hessian=("saddle_free", "exact"))
     assert seen[0] == (True, True) and len(seen) >= 2
     assert all(sf == spiral for spiral, sf in seen)  # saddle-free exactly where from the spiral
     # solve()'s default for a kernel that is IPOPT's objective, not the mission's
     assert r.results.options["max_soc"] == 0 and "max_soc" not in IPOPT_OPTIONS
-    for given, want in (("exact", False), ("saddle_free", True), (("exact", "saddle_free"), None)):
+    assert KERNEL_HESSIAN == "exact"
+    for given, want in ((None, False), ("saddle_free", True), (("exact", "saddle_free"), None)):
         seen.clear()
-        mission.solve(**kw, kernel_hessian=given)
+        mission.solve(**kw, **({} if given is None else {"kernel_hessian": given}))
         assert len(seen) >= 2
         assert all(sf == (want if want is not None else not spiral) for spiral, sf in seen)
     seen.clear()
