@@ -213,9 +213,9 @@ def solve(
         itself, ``max_soc`` is 0 (no second-order corrections) unless given. Each
         correction is another trial point, a full evaluation of the kernel over its
         grid, and on the paper's fixed-time missions (the risk such a kernel) they
-        tripled the iterations of a first solve with the saddle-free Hessian and cost
-        iterations with the exact one too (README *Transcription*, "The saddle-free
-        Hessian"); a lifted or expanded measure keeps IPOPT's default.
+        tripled the iterations of a first solve with the saddle-free Hessian (README
+        *Transcription*, "The saddle-free Hessian and the formed states out of the
+        NLP"); a lifted or expanded measure keeps IPOPT's default.
     time_limit : float
         Seconds of IPOPT time after which the solve stops with status TIME_LIMIT.
     warm_start : Results
@@ -250,8 +250,9 @@ def solve(
         a negative curvature downhill instead of being shortened by a shift of the
         whole spectrum. The values and gradients stay exact, so a converged point is a
         KKT point all the same; the convergence near it is no longer quadratic where
-        H is indefinite there. On the paper's case 1 from the spiral it found lower
-        risks in fewer iterations (README *Transcription*, "The saddle-free Hessian").
+        H is indefinite there. On the paper's case 1 from the spiral it took fewer
+        iterations (README *Transcription*, "The saddle-free Hessian and the formed
+        states out of the NLP").
     """
     opts = dict(options or {})
     # IPOPT relaxes bounds by bound_relax_factor while it iterates; project the final point

@@ -149,9 +149,10 @@ class Transcription:
         cons, dvars = self.formed
         if not cons:
             return
-        A, b = _formed_system(cons, dvars)
-        for v, x in zip(dvars, np.linalg.solve(A, b)):
-            v.set_value(float(x), skip_validation=True)
+        got = _formed_system(cons, dvars)
+        if got is not None:  # else a value is missing: the states keep theirs
+            for v, x in zip(dvars, np.linalg.solve(*got)):
+                v.set_value(float(x), skip_validation=True)
         for con in cons:
             con.activate()
 
