@@ -192,7 +192,7 @@ IPOPT_OPTIONS = {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
 
 #: The Hessian the risk kernel hands IPOPT in the solves of :meth:`SearchMission.solve`
 #: (``kernel_hessian``: one for every solve, or (solves from the spiral, solves from a
-#: plan); :func:`infmcm.solve.solve`). 'exact': ('saddle_free', 'exact') took 20-60 %
+#: plan); :func:`infmcm.solve.solve`). 'exact': ('saddle_free', 'exact') took 16-59 %
 #: less compute over seeds of the paper's cases but gave two vehicles 5 % longer
 #: missions (README, *Transcription*, "The saddle-free Hessian and the formed states
 #: out of the NLP").
@@ -566,7 +566,7 @@ class SearchMission:
         eigenvalues' absolute values), one for every solve or a pair (the solves from
         the spiral, the solves from a plan: a cut, a stretched warm start, a
         continuation's earlier stage). Default ``KERNEL_HESSIAN`` = 'exact'.
-        ('saddle_free', 'exact') took 20-60 % less compute over seeds of the paper's
+        ('saddle_free', 'exact') took 16-59 % less compute over seeds of the paper's
         four optimised cases, with missions 0.6-1.9 % shorter on one vehicle and 5 %
         longer on two (README, *Transcription*, "The saddle-free Hessian and the formed
         states out of the NLP").
