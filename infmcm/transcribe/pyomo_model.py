@@ -288,13 +288,11 @@ def eliminate_derivatives_of(t: Transcription):
     grey-box input, or at a point without an equation (the first point of collocation
     and backward schemes) stays a variable. After a solve,
     :meth:`Transcription.refresh_derivative_values` gives the values back."""
-    from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxBlock
     from pyomo.core.expr.visitor import identify_variables, replace_expressions
     from pyomo.repn import generate_standard_repn
 
     pm = t.pyomo
-    held = {id(v) for blk in pm.component_data_objects(ExternalGreyBoxBlock, descend_into=True)
-            for v in blk.inputs.values()}
+    held = _grey_box_inputs(pm)
     sub = {}
     for dv in t.derivs.values():
         disc = pm.component(dv.local_name + "_disc_eq")
@@ -332,6 +330,14 @@ def eliminate_derivatives_of(t: Transcription):
             obj.set_value(replace_expressions(obj.expr, sub, remove_named_expressions=False))
     for _, _, con in t.eliminated.values():
         con.deactivate()
+
+
+def _grey_box_inputs(pm):
+    """ids of the variables that a grey-box block of ``pm`` takes as inputs."""
+    from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxBlock
+
+    return {id(v) for blk in pm.component_data_objects(ExternalGreyBoxBlock, descend_into=True)
+            for v in blk.inputs.values()}
 
 
 def _formed_system(cons, dvars):
@@ -374,7 +380,6 @@ def drop_formed_states(t: Transcription):
     (:meth:`Transcription.refresh_formed_states`), so the results hold the same discrete
     solution. Taken out only when those equations are as many as those variables,
     linear in them, and determine them (a nonsingular system)."""
-    from pyomo.contrib.pynumero.interfaces.external_grey_box import ExternalGreyBoxBlock
     from pyomo.core.expr.visitor import identify_variables
 
     formed = []
@@ -385,8 +390,7 @@ def drop_formed_states(t: Transcription):
     if not formed:
         return
     pm = t.pyomo
-    held = {id(v) for blk in pm.component_data_objects(ExternalGreyBoxBlock, descend_into=True)
-            for v in blk.inputs.values()}
+    held = _grey_box_inputs(pm)
     held |= {id(v) for obj in pm.component_data_objects(pyo.Objective, active=True, descend_into=True)
              for v in identify_variables(obj.expr)}
     cand = {}
