@@ -56,7 +56,7 @@ def run_one(scenario, case, vehicles, flags, seed):
         done = subprocess.run(cmd, capture_output=True, text=True, env=child_env(), cwd=ROOT)
         if not os.path.exists(out):
             tail = (done.stderr.strip() or done.stdout.strip()).splitlines()[-2:]
-            return {"solver_status": f"error (exit {done.returncode}): {' | '.join(tail)}"}
+            return {"status": f"error (exit {done.returncode}): {' | '.join(tail)}"}
         with open(out) as fh:
             return json.load(fh)
 
@@ -95,7 +95,7 @@ def main(argv=None):
           f"{'compute s':>9} {'its':>5}")
     for r in rows:
         ci = r.get("risk_validated_ci95") or [None, None]
-        print(f"{r['set']:>12} {r['seed']:>4} {str(r.get('solver_status'))[:18]:>18} "
+        print(f"{r['set']:>12} {r['seed']:>4} {str(r.get('status'))[:18]:>18} "
               f"{_f(r.get('mission_time_s'), '10.2f')} "
               f"{_f(None if r.get('risk_validated') is None else 100 * r['risk_validated'], '7.2f')} "
               f"{_f(None if ci[1] is None else 100 * ci[1], '7.2f')} {_f(r.get('compute_time_s'), '9.2f')} "

@@ -39,7 +39,7 @@ def run(case, flags):
         done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
         if not os.path.exists(out):
             tail = (done.stderr.strip() or done.stdout.strip()).splitlines()[-1:]
-            return {"case": case, "solver_status": f"error (exit {done.returncode}): {' '.join(tail)}"}
+            return {"case": case, "status": f"error (exit {done.returncode}): {' '.join(tail)}"}
         with open(out) as fh:
             return json.load(fh)
 
@@ -75,7 +75,7 @@ def main(argv=None):
         outside = " ".join(f"{v:.0f}" for v in r.get("vehicles_time_outside_s") or [])
         mt, comp, lm, ratio = (r.get(k) for k in ("mission_time_s", "compute_time_s", "baseline_mission_time_s",
                                                   "mission_time_ratio_to_baseline"))
-        print(f"{r['case']:>16} {str(r.get('solver_status'))[:18]:>18} {pct(R):>5} "
+        print(f"{r['case']:>16} {str(r.get('status'))[:18]:>18} {pct(R):>5} "
               f"{'-' if mt is None else f'{mt:10.2f}':>10} {pct(r.get('risk_validated')):>7} "
               f"{pct(ci[0]) + '-' + pct(ci[1]):>13} {'-' if gap is None else f'{gap:7.2f}':>7} "
               f"{'-' if comp is None else f'{comp:9.1f}':>9} {r.get('iterations', '-'):>5} "

@@ -21,9 +21,12 @@ tracks.csv (the plan, tidy) and, for an area read from GeoJSON, tracks.geojson a
 tracks.gpx in longitude/latitude. ``evaluate`` validates a given track file's risk on
 fresh samples, as the planner validates its plans.
 
-Exit status: 0 success, 1 the planning did not reach its goal (a failed solve, a search
-that did not settle, a time limit), 2 bad input (one line naming the input and the fix,
-before any solve starts), 130 interrupted.
+Exit status: 0 an optimal plan (status 'optimal': the time search bracketed the shortest
+mission, the validated risk meets the request, every vehicle works) or an evaluation, 3 a
+feasible plan that is not optimal (the search ran out of budget or time, or a vehicle
+contributes too little: the status line says which), 1 the requested risk is not met,
+2 bad input (one line naming the input and the fix, before any solve starts), 130
+interrupted.
 """
 
 from __future__ import annotations
@@ -43,6 +46,8 @@ from .files import check_directory, check_file, staged_directory, write_json
 
 #: The exit status of an interrupted run (128 + SIGINT, as shells report it).
 EXIT_INTERRUPTED = 130
+#: The exit status of a plan that meets the risk but is not optimal (``status`` 'feasible').
+EXIT_FEASIBLE = 3
 
 def load_scenario(path: str):
     if not os.path.isfile(path):
@@ -225,7 +230,11 @@ def outcome_record(scenario_path, outcome, options) -> dict:
         "validation_n_time": val.n_time if val else None,
         "mission_time_s": _num(r.mission_time_s),
         "compute_time_s": _num(outcome.compute_s),
-        "solver_status": outcome.solver_status,
+        "status": outcome.status,
+        "status_reason": outcome.status_reason,
+        "stopped": outcome.stopped,
+        "time_bracket_s": [_num(v) if v is not None else None for v in r.bracket_s],
+        "search_ended": r.search_ended,
         "ipopt_status": res.ipopt_status,
         "iterations": outcome.iterations if not outcome.case.evaluation_only else outcome.base.iterations,
         "n_time": len(r.track.times_s),
@@ -236,8 +245,9 @@ def outcome_record(scenario_path, outcome, options) -> dict:
     }
     if outcome.base is None:
         from .mcm.fleet import fleet_report
+        from .mcm.plan.planner import FLEET_SAMPLES
 
-        fleet = fleet_report(mission, r.track, n_samples=2048)
+        fleet = r.fleet if r.fleet is not None else fleet_report(mission, r.track, n_samples=FLEET_SAMPLES)
         rec["vehicles_detection_share"] = [_num(v) for v in fleet.detection_share]
         rec["vehicles_time_outside_s"] = [_num(v) for v in fleet.time_outside_s]
     if outcome.base is not None:
@@ -304,6 +314,37 @@ def _num(v):
     return None if v is None or not math.isfinite(v) else float(v)
 
 
+def _bracket_text(bracket) -> str:
+    """'longest miss - shortest plan (width %)' of a record's time bracket."""
+    lo, hi = bracket if bracket else (None, None)
+    if hi is None:
+        return "-"
+    if lo is None:
+        return f"no shorter time found to miss the risk than {hi:.2f} s"
+    return f"{lo:.2f} s misses - {hi:.2f} s meets ({100 * (hi - lo) / hi:.2f} %)"
+
+
+def _exit_status(outcome, args) -> int:
+    """The run's exit status, its reason said on stderr (the module docstring lists them)."""
+    if outcome.stopped:
+        why = "interrupted" if outcome.stopped == "interrupted" else \
+            f"stopped at the time limit of {args.time_limit:g} s"
+        print(f"\ninfmcm: {why}: the plan is the best found so far ({outcome.status})", file=sys.stderr)
+        if outcome.stopped == "interrupted":
+            return EXIT_INTERRUPTED
+    if outcome.success:
+        return 0
+    base = outcome if outcome.base is None else outcome.base
+    if base.status == "feasible":
+        print(f"\ninfmcm: feasible, not optimal: {base.status_reason}", file=sys.stderr)
+        return EXIT_FEASIBLE
+    hist = base.result.history
+    steps = "; ".join(f"T {t:.1f} s: risk {r:.4f} ({st})" for t, r, st, _ in hist[-8:])
+    print(f"\ninfmcm: the requested risk is not met: {base.status_reason}. Its last solves: {steps}",
+          file=sys.stderr)
+    return 1
+
+
 def format_table(rec) -> str:
     pct = lambda v: "-" if v is None else f"{100 * v:.2f} %"
     sec = lambda v: "-" if v is None else f"{v:.2f} s"
@@ -312,13 +353,14 @@ def format_table(rec) -> str:
     rows = [
         ("case", rec["case"]),
         ("vehicles", rec["vehicles"]),
-        ("status", rec["solver_status"]),
+        ("status", rec["status"] + (f" ({rec['status_reason']})" if rec.get("status_reason") else "")),
         ("requested risk", pct(rec["requested_risk"])),
         ("residual risk, in sample", pct(rec["risk_in_sample"])),
         ("residual risk, validated", f"{pct(rec['risk_validated'])}  (95 % CI {pct(ci[0])} - {pct(ci[1])}, "
                                      f"{rec['validation_n_samples']} fresh samples, {rec['validation_n_time']} time points)"
          if ci else "-"),
         ("mission time", sec(rec["mission_time_s"])),
+        ("time bracket", _bracket_text(rec.get("time_bracket_s"))),
         ("computation time", sec(rec["compute_time_s"])),
         ("IPOPT iterations", rec["iterations"]),
         ("grid", f"{rec['n_time']} time points x {rec['n_samples']} samples"),
@@ -530,7 +572,7 @@ def main(argv=None) -> int:
         print()
         print(format_table(rec))
         val = outcome.result.validation
-        if val is not None and outcome.solver_status != "evaluated":
+        if val is not None and outcome.status != "evaluated":
             if val.ci95[1] > rec["requested_risk"]:
                 print(f"\n  NOTE: the requested risk {rec['requested_risk']:.3f} is NOT met by the "
                       f"validated estimate (upper 95 % bound {val.ci95[1]:.4f}).")
@@ -538,7 +580,7 @@ def main(argv=None) -> int:
                 print(f"\n  The requested risk {rec['requested_risk']:.3f} is met by the validated "
                       f"estimate (upper 95 % bound {val.ci95[1]:.4f}).")
         baseline = None
-        if args.baseline and outcome.solver_status not in ("interrupted", "time_limit"):
+        if args.baseline and outcome.stopped is None:
             from .mcm.baseline import lawnmower_baseline
 
             try:
@@ -561,24 +603,7 @@ def main(argv=None) -> int:
             print(f"\n  wrote {', '.join(sorted(os.path.basename(p) for p in paths.values()))} to {args.out}")
         if args.json:
             write_json(args.json, rec)
-        if outcome.solver_status in ("interrupted", "time_limit"):
-            why = "interrupted" if outcome.solver_status == "interrupted" else \
-                f"stopped at the time limit of {args.time_limit:g} s"
-            print(f"\ninfmcm: {why}: the plan is the best found so far", file=sys.stderr)
-            return EXIT_INTERRUPTED if outcome.solver_status == "interrupted" else 1
-        if not outcome.success:
-            base = outcome if outcome.base is None else outcome.base
-            res = base.result.results
-            if base.solver_status == "risk_not_reached":
-                hist = base.result.history
-                steps = "; ".join(f"T {t:.1f} s: risk {r:.4f}" for t, r, _, _ in hist)
-                print(f"\ninfmcm: the mission-time search did not settle in {len(hist)} steps "
-                      f"(every IPOPT solve converged): {steps}", file=sys.stderr)
-            else:
-                print(f"\ninfmcm: the solve failed: IPOPT status {res.ipopt_status} "
-                      f"({res.status.value}): {res.message}", file=sys.stderr)
-            return 1
-        return 0
+        return _exit_status(outcome, args)
     except InfmcmError as err:
         print(f"infmcm: error: {err}", file=sys.stderr)
         return 2

@@ -164,12 +164,14 @@ def case_figures(outcome, outdir, baseline=None) -> dict:
     risk against mission time along the solve's search (``search.png``, when it made
     two or more fixed-time solves) and, when the sea floor has ripples, the ripple
     function."""
+    from .mcm.plan.status import short_status
+
     r = outcome.result
     mission = outcome.case.mission
     val = r.validation
     risk = f"{100 * val.risk:.2f} % (95 % CI {100 * val.ci95[0]:.2f}-{100 * val.ci95[1]:.2f} %)" if val else "-"
     title = (f"case {outcome.case.name}, {len(mission.vehicles)} vehicle(s): residual risk {risk}\n"
-             f"mission time {r.mission_time_s:.1f} s, {outcome.solver_status}")
+             f"mission time {r.mission_time_s:.1f} s, {short_status(outcome.status, r)}")
     paths = {}
     p = os.path.join(outdir, "coverage.png")
     extra = {} if baseline is None else dict(

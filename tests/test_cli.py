@@ -34,7 +34,7 @@ QUADRILATERAL = str(ROOT / "scenarios" / "quadrilateral_area.py")
 
 RECORD_KEYS = {
     "scenario", "case", "vehicles", "requested_risk", "risk_in_sample", "risk_validated",
-    "mission_time_s", "compute_time_s", "solver_status", "iterations", "n_time", "n_samples",
+    "mission_time_s", "compute_time_s", "status", "status_reason", "stopped", "time_bracket_s", "iterations", "n_time", "n_samples",
 }
 
 
@@ -158,7 +158,7 @@ def _record(**over):
         "risk_in_sample": 0.1, "risk_validated": 0.1012, "risk_validated_stderr": 0.003,
         "risk_validated_ci95": [0.09532, 0.10708], "validation_n_samples": 4000,
         "validation_n_time": 1005, "mission_time_s": 2150.25, "compute_time_s": 31.5,
-        "solver_status": "optimal", "ipopt_status": "Solve_Succeeded", "iterations": 87,
+        "status": "optimal", "status_reason": "", "time_bracket_s": [2128.0, 2150.25], "ipopt_status": "Solve_Succeeded", "iterations": 87,
         "n_time": 201, "n_samples": 200, "options": {},
         "reference": {"risk": "10.00 %", "mission time": "2088.00 s", "computation": "20.67 s"},
     }
@@ -188,8 +188,9 @@ def test_format_table_without_validation_or_reference():
 
 def test_format_table_of_a_failed_solve_without_a_mission_time():
     """outcome_record turns non-finite numbers into None; the table must still print."""
-    text = format_table(_record(mission_time_s=None, risk_in_sample=None, solver_status="iteration_limit"))
-    assert "iteration_limit" in text
+    text = format_table(_record(mission_time_s=None, risk_in_sample=None, status="not_met",
+                                     time_bracket_s=[None, None]))
+    assert "not_met" in text
     mission_line = next(line for line in text.splitlines() if "mission time" in line)
     assert mission_line.split()[-1] == "-"
 
@@ -219,7 +220,8 @@ def test_outcome_record_of_a_case_1_outcome(case2_outcome):
     assert rec["vehicles"] == 1 and rec["requested_risk"] == 0.1
     # the spiral (the stand-in's point) is far from the 10 % risk: every solve "converged",
     # the time search did not reach the risk in its one step
-    assert rec["solver_status"] == "risk_not_reached" and rec["ipopt_status"] == "Solve_Succeeded"
+    assert rec["status"] == "not_met" and rec["ipopt_status"] == "Solve_Succeeded"
+    assert rec["status_reason"] == "no plan met the requested risk in sample" and rec["stopped"] is None
     assert not outcome.success and not outcome.result.converged
     assert rec["iterations"] == 0  # the stand-in iterates not at all
     assert rec["meet_rounds"] == [{"asked_risk": 0.1, "mission_time_s": pytest.approx(rec["mission_time_s"]),
@@ -247,10 +249,10 @@ def test_outcome_record_of_an_evaluation_only_case(case2_outcome):
     outcome = case2_outcome
     assert outcome.case.evaluation_only and outcome.case.mission.seafloor.zones
     # evaluated, but not a success: the track's case did not reach its risk
-    assert outcome.solver_status == "evaluated" and not outcome.success and not outcome.base.success
+    assert outcome.status == "evaluated" and not outcome.success and not outcome.base.success
     rec = outcome_record(SCENARIO, outcome, {})
     assert RECORD_KEYS <= set(rec)
-    assert rec["case"] == "2" and rec["vehicles"] == 1 and rec["solver_status"] == "evaluated"
+    assert rec["case"] == "2" and rec["vehicles"] == 1 and rec["status"] == "evaluated"
     assert rec["iterations"] == outcome.base.iterations == 0
     assert rec["compute_time_s"] == pytest.approx(outcome.base.compute_s)
     assert rec["mission_time_s"] == pytest.approx(outcome.base.result.mission_time_s)
@@ -290,13 +292,14 @@ def test_run_prints_the_table_and_writes_json_and_files(case2_outcome, monkeypat
     cap = capsys.readouterr()
     text = cap.out
     assert "residual risk, validated" in text and "paper" in text and "55.75 %" in text
-    assert "the mission-time search did not settle in 1 steps (every IPOPT solve converged): T " in cap.err
+    assert ("the requested risk is not met: no plan met the requested risk in sample. Its last solves: T "
+            in cap.err)
     rec = json.loads(js.read_text())
     assert RECORD_KEYS <= set(rec)
     assert rec["options"] == PlanOptions(n_elements=3, n_samples=5).to_dict()
     # the evaluated track's own case (1, flat floor) comes along
     base = rec["track_case"]
-    assert base["case"] == "1" and base["solver_status"] == case2_outcome.base.solver_status
+    assert base["case"] == "1" and base["status"] == case2_outcome.base.status
     assert base["mission_time_s"] == rec["mission_time_s"]
     assert base["risk_validated"] == pytest.approx(case2_outcome.base.result.validation.risk)
     names = set(os.listdir(out))
@@ -317,7 +320,8 @@ def test_run_reports_a_failed_solve_with_exit_1(monkeypatch, capsys):
     cap = capsys.readouterr()
     # the table still prints, with IPOPT's status
     assert "Maximum_Iterations_Exceeded" in cap.out and "mission time" in cap.out
-    assert "Maximum_Iterations_Exceeded" in cap.err and "the solve failed" in cap.err
+    assert "Maximum_Iterations_Exceeded" in cap.err and "the requested risk is not met" in cap.err
+    assert "(the last solve: IPOPT Maximum_Iterations_Exceeded)" in cap.err
     # the initial guess is far from the 10 % risk: the note says so
     assert "NOT met" in cap.out
 
@@ -550,8 +554,13 @@ def tiny_run(small_scenario, tmp_path_factory):
 
 def test_a_real_run_on_a_tiny_grid_end_to_end(tiny_run):
     code, outcome, rec, out, text = tiny_run
-    assert code == 0 and outcome.success and outcome.solver_status == "optimal"
+    # two solves a pass do not bracket the minimum: the plan meets the risk, but is
+    # 'feasible', not 'optimal', and the exit status says so
+    assert code == 3 and not outcome.success and outcome.status == "feasible"
+    assert rec["status"] == "feasible" and "the time search ran its max_steps (2)" in rec["status_reason"]
+    assert rec["search_ended"] == "max_steps" and rec["time_bracket_s"][1] == rec["mission_time_s"]
     r = outcome.result
+    assert r.risk_met
     assert r.results.success and r.converged and r.iterations_total > 0
     # the grid asked for: 8 Radau elements of 2 points, 32 samples, at most 2 solves a pass
     assert rec["n_time"] == 17 and rec["n_samples"] == 32 and len(r.track.times_s) == 17
@@ -581,9 +590,11 @@ FLAG_VALUES = {
     "validate": (["--no-validate"], False),
     "meet": (["--meet", "none"], None),
     "strategy": (["--strategy", "time_search"], "time_search"),
+    "max_iterations": (["--max-iterations", "900"], 900),
     "max_steps": (["--max-steps", "3"], 3),
     "risk_band": (["--risk-band", "0.05"], 0.05),
-    "time_tol": (["--time-tol", "0.01"], 0.01),
+    "time_tol": (["--time-tol", "0.02"], 0.02),
+    "fair_share": (["--fair-share", "0.25"], 0.25),
     "start_time_s": (["--start-time-s", "1500"], 1500.0),
     "retarget": (["--retarget", "none"], None),
     "abandon": (["--abandon", "60,2.5"], (60, 2.5)),
@@ -624,7 +635,7 @@ def recording_run(tiny_run, monkeypatch):
 def test_every_planner_flag_reaches_the_options_of_case_run(name, small_scenario, recording_run, capsys):
     argv, want = FLAG_VALUES[name]
     assert want != getattr(PlanOptions(), name)
-    assert main(["run", small_scenario, "--quiet", *argv]) == 0
+    assert main(["run", small_scenario, "--quiet", *argv]) == 3  # the tiny run's outcome: feasible
     ((case, vehicles, options),) = recording_run
     assert (case, vehicles) == ("a", 1)
     got = getattr(options, name)
@@ -633,6 +644,6 @@ def test_every_planner_flag_reaches_the_options_of_case_run(name, small_scenario
 
 
 def test_vehicles_reach_build_and_no_flags_give_the_default_options(small_scenario, recording_run, capsys):
-    assert main(["run", small_scenario, "--case", "b", "--vehicles", "2", "--quiet"]) == 0
-    assert main(["run", small_scenario, "--quiet"]) == 0
+    assert main(["run", small_scenario, "--case", "b", "--vehicles", "2", "--quiet"]) == 3
+    assert main(["run", small_scenario, "--quiet"]) == 3
     assert recording_run == [("b", 2, PlanOptions()), ("a", 1, PlanOptions())]

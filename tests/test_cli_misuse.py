@@ -131,9 +131,9 @@ def test_write_json_and_staged_directory_leave_no_partial_file(tmp_path):
 def test_time_limit_ends_the_run_with_the_best_plan_so_far(tmp_path, capsys):
     js = tmp_path / "r.json"
     code = main(["run", SCENARIO, "--time-limit", "0.01", "--json", str(js)] + TINY)
-    assert code == 1
     rec = json.loads(js.read_text())
-    assert rec["solver_status"] == "time_limit" and rec["mission_time_s"] > 0
+    assert code == (3 if rec["status"] == "feasible" else 1)  # never 0: a stopped run is not optimal
+    assert rec["stopped"] == "time_limit" and rec["status"] in ("feasible", "not_met") and rec["mission_time_s"] > 0
     assert "time limit" in capsys.readouterr().err
 
 
@@ -167,6 +167,6 @@ def test_ctrl_c_during_a_solve_writes_the_best_plan_marked_interrupted(tmp_path)
     assert proc.returncode == 130, rest[-2000:]
     assert time.monotonic() - sent < 60  # stopped within an iteration; the validation and the files follow
     rec = json.loads(js.read_text())
-    assert rec["solver_status"] == "interrupted" and rec["mission_time_s"] > 0
+    assert rec["stopped"] == "interrupted" and rec["status"] in ("feasible", "not_met") and rec["mission_time_s"] > 0
     assert sorted(os.listdir(out)) == sorted(n for n in os.listdir(out) if not n.startswith("."))
     assert "result.json" in os.listdir(out) and json.loads((out / "result.json").read_text())["case"] == "1"

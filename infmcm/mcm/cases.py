@@ -74,7 +74,8 @@ class Case:
     def run(self, options: PlanOptions | None = None, progress=True, log=print, halt=None) -> "CaseOutcome":
         """Plan (or evaluate) the case under ``options`` (default ``PlanOptions()``).
         ``halt`` (:class:`~infmcm.mcm.plan.halt.Halt`) may end it early: no later stage
-        starts, and the status is the halt's reason ('interrupted', 'time_limit')."""
+        starts, ``stopped`` says why ('interrupted', 'time_limit'), and the status is
+        'feasible' at best."""
         options = PlanOptions() if options is None else options
         if not isinstance(options, PlanOptions):
             raise ModelError(f"Case.run: options must be a PlanOptions, got {options!r}")
@@ -82,8 +83,9 @@ class Case:
         if self.evaluation_only:
             base = self.track_of.run(options, progress=progress, log=log, halt=halt)
             if base.result.stopped:  # not evaluated: the track is not the case's plan
-                return CaseOutcome(self, base.result, base.solver_status, base.compute_s,
-                                   _time.perf_counter() - t0, iterations=0, base=base)
+                return CaseOutcome(self, base.result, base.status, base.compute_s,
+                                   _time.perf_counter() - t0, iterations=0, base=base,
+                                   status_reason=base.status_reason, stopped=base.stopped)
             mission = self.mission
             # the rule the track was optimised on (its last round's: meeting rounds may
             # have doubled the samples)
@@ -99,7 +101,9 @@ class Case:
                                    validation=ev, seconds={"evaluate": ev.seconds},
                                    samples=rule, planned_on=base.result.planned_on)
             return CaseOutcome(self, result, "evaluated", base.compute_s, _time.perf_counter() - t0,
-                               iterations=0, base=base)
+                               iterations=0, base=base,
+                               status_reason=f"the track of case {self.track_of.name}, evaluated",
+                               stopped=None)
         result, iterations = None, 0
         for i, mission in enumerate(self.stages):
             last = i == len(self.stages) - 1
@@ -116,15 +120,14 @@ class Case:
                 if log:
                     log(f"case {self.name}: stage {i + 1} ended {result.results.ipopt_status}; continuing from its point")
         compute = _time.perf_counter() - t0
-        if result.stopped:
-            status = result.stopped
-        elif result.results.success and result.converged:
-            status = "optimal"
-        elif result.results.success:
-            status = "risk_not_reached"  # every solve converged, the time search did not
-        else:
-            status = result.results.ipopt_status
-        return CaseOutcome(self, result, status, compute, compute, iterations=iterations)
+        if i == len(self.stages) - 1:
+            status, reason = result.status, result.status_reason
+        else:  # an early stage stopped before the last: the case has no plan of its own
+            status, reason = "not_met", f"stopped ({result.stopped}) at stage {i + 1} of {len(self.stages)}"
+        if not result.results.success and status == "not_met":
+            reason += f" (the last solve: IPOPT {result.results.ipopt_status})"
+        return CaseOutcome(self, result, status, compute, compute, iterations=iterations,
+                           status_reason=reason, stopped=result.stopped)
 
 
 def continuation_case(name, description, missions, time_factor=1.5, reference=None) -> Case:
@@ -149,24 +152,27 @@ def continuation_case(name, description, missions, time_factor=1.5, reference=No
 
 @dataclass
 class CaseOutcome:
-    """What :meth:`Case.run` returns: the case, its :class:`MissionResult`, the status
-    ('optimal', 'risk_not_reached', 'interrupted', 'time_limit', IPOPT's status name, or
-    'evaluated'), the
-    optimisation's compute time (for an evaluation: that of the track's case) and wall
-    time (s), the IPOPT iterations of every stage, and for an evaluation the outcome of
-    the case whose track it evaluates (``base``)."""
+    """What :meth:`Case.run` returns: the case, its :class:`MissionResult`, the
+    ``status`` ('optimal', 'feasible', 'not_met': :mod:`infmcm.mcm.plan.status`; or
+    'evaluated') and ``status_reason`` in words, the optimisation's compute time (for an
+    evaluation: that of the track's case) and wall time (s), the IPOPT iterations of
+    every stage, ``stopped`` (None, 'interrupted', 'time_limit': a halt ended it early),
+    and for an evaluation the outcome of the case whose track it evaluates (``base``)."""
 
     case: Case
     result: MissionResult
-    solver_status: str
+    status: str
     compute_s: float
     wall_s: float
     iterations: int
     base: "CaseOutcome | None" = None
+    status_reason: str = ""
+    stopped: str | None = None
 
     @property
     def success(self) -> bool:
-        return self.solver_status in ("optimal", "evaluated") and (self.base is None or self.base.success)
+        """Optimal (or evaluated, the evaluated case's plan optimal)."""
+        return self.status in ("optimal", "evaluated") and (self.base is None or self.base.success)
 
 
 __all__ = ["Case", "CaseOutcome", "continuation_case"]

@@ -44,6 +44,15 @@ class MissionResult:
     lower target or a larger area), ``mission`` the one asked; ``stopped`` None, or why
     the search was ended early ('interrupted', 'time_limit': the plan is the best
     accepted before that).
+
+    The verdict (:mod:`infmcm.mcm.plan.status`): ``status`` 'optimal' (the time search
+    converged: its ``bracket_s`` (longest mission time found to miss the risk, shortest
+    found to meet it) within ``PlanOptions.time_tol``, the validated bound meets the
+    risk, every vehicle finds a fair share of the detections), 'feasible' (a plan meets
+    the risk but one of those does not hold) or 'not_met' (no plan meets the risk), and
+    ``status_reason`` saying why in words; ``search_ended`` how the kept pass's time
+    search ended ('bracketed', 'budget', ...: :class:`~infmcm.mcm.plan.strategies.SearchOutcome`);
+    ``fleet`` the plan's :class:`~infmcm.mcm.fleet.FleetReport` (validated plans).
     """
 
     mission: object  #: the SearchMission asked
@@ -62,6 +71,11 @@ class MissionResult:
     planned_on: object = None  #: the SearchMission the kept pass optimised
     risk_met: bool | None = None
     stopped: str | None = None
+    bracket_s: tuple = (None, None)
+    search_ended: str | None = None
+    status: str = ""
+    status_reason: str = ""
+    fleet: object = None
 
     @property
     def mission_time_s(self) -> float:

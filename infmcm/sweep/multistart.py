@@ -57,8 +57,10 @@ def format_starts(df: pd.DataFrame, best=None) -> str:
     lines = [head]
     for _, r in df.sort_values("start").iterrows():
         mark = " *" if best is not None and r["key"] == best["key"] else ""
+        status = r.get("status") if r["task_status"] == "done" and isinstance(r.get("status"), str) \
+            else r["task_status"]
         lines.append(f"  {int(r['start']):>5}  {int(r['seed']):>4}  {int(r['spiral_turn']):>+4d}  "
-                     f"{math.degrees(r['spiral_phase_rad']):5.0f}d  {r['task_status']:<10}  "
+                     f"{math.degrees(r['spiral_phase_rad']):5.0f}d  {status:<10}  "
                      f"{sec(r.get('mission_time_s')):>12}  {pct(r.get('risk_validated')):>9}  "
                      f"{pct(r.get('risk_validated_high')):>10}  {sec(r.get('compute_time_s')):>9}{mark}")
     return "\n".join(lines)

@@ -6,7 +6,8 @@ the task's own fields: ``key``, ``task_status``, ``message``, ``worker``, ``wall
 ``task_dir`` and the inputs (``scenario_path``, ``seed``, ``start``, the start variant).
 ``task_status`` is
 
-* ``done``: the case was planned (or evaluated), the run's exit status 0;
+* ``done``: the case was planned (or evaluated), the run's exit status 0 (optimal) or 3
+  (feasible; the row's ``status`` says which);
 * ``failed``: a solve or the mission-time search failed (exit status 1): the row holds
   the failed run's record and the message;
 * ``error``: bad input or a crash (no record; the message says what);
@@ -28,6 +29,7 @@ import subprocess
 import sys
 import time
 
+from ..cli import EXIT_FEASIBLE
 from ..mcm.plan.options import PlanOptions
 from .tasks import Task
 
@@ -125,7 +127,7 @@ def run_task(task: Task, out_root: str, time_limit_s: float | None = None) -> di
             record = json.load(fh)
     if timed_out:
         status, message = "time_limit", f"stopped at the task's wall-clock limit of {time_limit_s:g} s"
-    elif code == 0 and record is not None:
+    elif code in (0, EXIT_FEASIBLE) and record is not None:
         status, message = "done", ""
     elif code == 1 and record is not None:
         status, message = "failed", _last_message(partial)

@@ -26,9 +26,11 @@ BAD = {
     "validate": [1, 0, "yes", None],
     "meet": ["tight", "none", "None", 1],
     "strategy": ["direct", "bisect", None],
-    "max_steps": [0, 1.5, None, True],
+    "max_iterations": [0, -5, 1.5, None, True],
+    "max_steps": [0, 1.5, True],
     "risk_band": [0, 1, -0.1, 1.5, NAN, None, "0.03"],
     "time_tol": [0, 1, -0.01, NAN, None],
+    "fair_share": [-0.1, 1.5, NAN, None, "0.5"],
     "start_time_s": [0, -10.0, INF, NAN, "100"],
     "retarget": [0, 1.5, -0.5, NAN, "0.5"],
     "abandon": [(0, 3.0), (40, 1.0), (40, 0.5), (40.5, 3.0), (True, 3.0), 3.0, ("a", "b"), (40,),
@@ -68,8 +70,9 @@ def test_defaults():
     o = PlanOptions()
     assert (o.n_samples, o.seed, o.rule, o.n_elements, o.element_s, o.validate, o.meet) == (
         512, 0, "sobol", None, 40.0, True, "tighten")
-    assert (o.strategy, o.max_steps, o.risk_band, o.time_tol, o.start_time_s, o.retarget,
-            o.abandon) == ("shorten", 8, 0.03, 0.005, None, 0.5, (40, 3.0))
+    assert (o.strategy, o.max_iterations, o.max_steps, o.risk_band, o.time_tol, o.fair_share,
+            o.start_time_s, o.retarget, o.abandon) == ("shorten", 6000, None, 0.03, 0.01, 0.5, None, 0.5,
+                                                       (40, 3.0))
     assert (o.meet_rounds, o.relax_step, o.meet_max_samples, o.validation_factor) == (3, 0.05, None, (20, 5))
     assert dict(o.ipopt) == {} and dict(o.warm_ipopt) == {}
     assert (o.blas_threads, o.solve_time_limit) == (1, None)
@@ -181,9 +184,11 @@ FLAGS = {
     "validate": (["--no-validate"], False),
     "meet": (["--meet", "relax"], "relax"),
     "strategy": (["--strategy", "time_search"], "time_search"),
+    "max_iterations": (["--max-iterations", "900"], 900),
     "max_steps": (["--max-steps", "3"], 3),
     "risk_band": (["--risk-band", "0.05"], 0.05),
-    "time_tol": (["--time-tol", "0.01"], 0.01),
+    "time_tol": (["--time-tol", "0.02"], 0.02),
+    "fair_share": (["--fair-share", "0.25"], 0.25),
     "start_time_s": (["--start-time-s", "1500"], 1500.0),
     "retarget": (["--retarget", "0.7"], 0.7),
     "abandon": (["--abandon", "60,2.5"], (60, 2.5)),

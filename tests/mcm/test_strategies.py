@@ -106,18 +106,19 @@ def test_shorten_descends_in_time_and_meets_the_risk(capsys):
     met = [t for t, risk, status, _ in r.history if status == "Solve_Succeeded" and risk <= mission.risk]
     assert met and r.mission_time_s == pytest.approx(min(met))
     # every step after the first plan that met the risk starts from a cut of the best
-    # plan so far (a full cut, half of one after a miss, or the secant's step past a cut
-    # that gains too little): shorter than that plan
+    # plan so far (a cut, the secant's step, halfway to a miss, a probe time_tol
+    # shorter): shorter than that plan by at least time_tol
     first = times.index(met[0])
     best = times[first]
     for (t, risk, status, _) in r.history[first + 1:]:
-        assert t < best
+        assert t <= best * (1 - 0.01) * (1 + 1e-12)
         if status == "Solve_Succeeded" and risk <= mission.risk:
             best = t
     # the pass's first line says how the risk is evaluated, then one line per step
     assert lines[0].startswith("  risk kernel: 26 inputs (psi1 at 24 time points, x1, y1 at the start;")
-    steps = lines[1:]
-    assert [s for s in steps if "shorten step" in s] == steps[:len(times)]
+    steps = [s for s in lines[1:] if "shorten step" in s]
+    assert len(steps) == len(times)
+    assert all("(" in ln.split(":")[0] for ln in steps[1:])  # each later step says how its time was chosen
     assert r.iterations_total == sum(x[3] for x in r.history)
 
 
@@ -358,49 +359,55 @@ def test_retarget_judges_plans_on_fresh_samples_and_follows_the_gap(monkeypatch)
         mission.solve(retarget=0.5, early_stop=0.7)
 
 
-def test_a_plan_missing_only_on_fresh_samples_does_not_end_the_search():
+def test_misses_on_fresh_samples_bracket_the_search():
     """Under retarget, a plan that meets the ask in sample but misses on fresh samples
-    (a stand-in check says so for every plan after the first) does not count towards the
-    two misses that end a search: the cuts are halved on until max_steps. Once the ask has
-    dropped below the plans' in-sample risks (the check's new ask 1e-4), the misses count
-    and the search ends at the second."""
+    (a stand-in check says so for every plan after the first) is a miss: it bounds the
+    bracket from below. The search halves towards the first plan, which it keeps, and
+    ends 'bracketed' once a miss lies within time_tol of it, every step at least
+    time_tol shorter than the plan kept."""
     from types import SimpleNamespace
 
     mission = small_mission()
-    for asked_after, steps in ((mission.risk, 5), (1e-4, 4)):
-        seen = []
+    seen = []
 
-        def check(track, r, results, now, asked_after=asked_after):
-            seen.append(r)
-            if len(seen) == 1:
-                return None  # the first plan is judged in sample, and kept
-            return SimpleNamespace(ci95=(0.9, 0.95)), asked_after, False
+    def check(track, r, results, now):
+        seen.append(r)
+        if len(seen) == 1:
+            return None  # the first plan is judged in sample, and kept
+        return SimpleNamespace(ci95=(0.9, 0.95)), mission.risk, False
 
-        lines = []
-        r = one_pass(mission, PASS.replace(max_steps=5), retarget=check, log=lines.append)
-        assert len(r.history) == steps, (asked_after, r.history)
-        assert all(h[2] == "Solve_Succeeded" for h in r.history)  # misses by the check alone
-        assert r.mission_time_s == r.history[0][0]  # the first plan, the only one accepted
-        assert sum("misses the risk" in ln for ln in lines) == steps - 1
+    lines = []
+    opts = PASS.replace(time_tol=0.05)
+    r = one_pass(mission, opts, retarget=check, log=lines.append)
+    T0 = r.history[0][0]
+    assert r.mission_time_s == T0 and r.search_ended == "bracketed"  # the only plan accepted
+    assert all(h[2] == "Solve_Succeeded" for h in r.history)  # misses by the check alone
+    lo, hi = r.bracket_s
+    assert hi == T0 and T0 - lo <= 0.05 * T0 * (1 + 1e-9)
+    assert all(t <= T0 * 0.95 * (1 + 1e-12) for t, *_ in r.history[1:])
+    assert sum("misses the risk" in ln for ln in lines) == len(r.history) - 1 >= 2
+    # the same pass stopped by a step limit first has not converged
+    seen.clear()
+    r2 = one_pass(mission, opts.replace(max_steps=2), retarget=check)
+    assert r2.search_ended == "max_steps" and r2.mission_time_s == T0
 
 
-def test_secant_time_follows_the_log_risk_line_within_limits():
+def test_secant_time_follows_the_log_risk_line():
     f = secant_time
     # log risk falls by log(2) over 100 s: from 0.05 at T = 900 to the target 0.1 is 100 s
-    assert f([(1000.0, 0.025), (900.0, 0.05)], 0.1, 0.005, longest_step=0.5) == pytest.approx(800.0)
-    # clipped to at most longest_step shorter, at least time_tol shorter
-    assert f([(1000.0, 0.025), (900.0, 0.05)], 0.1, 0.005) == pytest.approx(900.0 * 0.95)
-    assert f([(1000.0, 0.001), (900.0, 0.05)], 0.0501, 0.005) == pytest.approx(900.0 * 0.995)
+    assert f([(1000.0, 0.025), (900.0, 0.05)], 0.1) == pytest.approx(800.0)
     # no line to follow: one plan, a risk not rising as T shrinks, or at the target already
-    assert f([(900.0, 0.05)], 0.1, 0.005) is None
-    assert f([(1000.0, 0.06), (900.0, 0.05)], 0.1, 0.005) is None
-    assert f([(1000.0, 0.05), (900.0, 0.12)], 0.1, 0.005) is None
+    assert f([(900.0, 0.05)], 0.1) is None
+    assert f([(1000.0, 0.06), (900.0, 0.05)], 0.1) is None
+    assert f([(1000.0, 0.05), (900.0, 0.12)], 0.1) is None
 
 
-def test_the_secant_finish_steps_past_a_cut_that_gains_too_little(monkeypatch):
-    """The finish: when the cut of the last plan gains under time_tol (made so: every
-    cut returns the plan's own time after the first) while its in-sample risk is below
-    (1 - risk_band) R, the next time is the secant's of the accepted plans."""
+def test_a_cut_that_gains_too_little_gives_way_to_the_secant_or_a_probe(monkeypatch):
+    """When the cut of the best plan gains under time_tol (made so: every cut returns the
+    plan's own time after the first), the next time is the secant of the accepted plans
+    (at most SECANT_STEP shorter), or, without one, a probe exactly time_tol shorter."""
+    from infmcm.mcm.plan.strategies import SECANT_STEP
+
     mission = small_mission()
     real_cut = infmcm.mcm.plan.strategies.cut_time
     cuts = []
@@ -414,10 +421,16 @@ def test_the_secant_finish_steps_past_a_cut_that_gains_too_little(monkeypatch):
     r = one_pass(mission, PASS.replace(max_steps=3), log=lines.append)
     h = r.history
     target = mission.risk * (1.0 - 0.03 / 2)
-    assert len(h) == 3 and h[0][1] < h[1][1] < (1.0 - 0.03) * mission.risk
-    want = secant_time([(h[0][0], h[0][1]), (h[1][0], h[1][1])], target, 0.005)
-    assert want is not None and h[2][0] == pytest.approx(want)
-    assert any(f"gives T = {want:.2f} s" in ln for ln in lines)
+    assert len(h) == 3 and h[0][1] <= mission.risk and h[1][1] <= mission.risk
+    want = secant_time([(h[0][0], h[0][1]), (h[1][0], h[1][1])], target)
+    if want is not None and want < h[1][0] * (1 - PASS.time_tol):
+        want = max(want, h[1][0] * (1 - SECANT_STEP))
+        assert any("the secant" in ln for ln in lines)
+    else:
+        want = h[1][0] * (1 - PASS.time_tol)
+        assert any("a probe 1 % shorter" in ln for ln in lines)
+    assert h[2][0] == pytest.approx(want)
+    assert any(f"T = {want:.2f} s" in ln and "shorten step 3 (" in ln for ln in lines)
     # the secant is the only finish: the option that chose it is gone
     with pytest.raises(ModelError, match="no option 'finish'"):
         mission.solve(finish="cut")

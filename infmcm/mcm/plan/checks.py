@@ -1,6 +1,6 @@
 """The rules a 'shorten' pass applies to its plans: judge a plan on fresh samples
 (retarget), give up a re-optimisation that lost its plan (abandon), step past a cut that
-no longer gains (the secant finish). ``docs/decisions.md`` has the evidence for each
+no longer gains (the secant). ``docs/decisions.md`` has the evidence for each
 default."""
 
 from __future__ import annotations
@@ -61,19 +61,17 @@ def abandon_rule(abandon, asked):
     return stop
 
 
-def secant_time(accepted, target, time_tol, longest_step=0.05):
+def secant_time(accepted, target):
     """The mission time at which the line through the last two accepted plans'
-    (T, log risk) reaches log ``target``, at most ``longest_step`` (relative) and at
-    least ``time_tol`` shorter than the last plan's; None when the last two plans do not
-    show the risk rising as the time shrinks."""
+    (T, log risk) reaches log ``target``; None when the last two plans do not show the
+    risk rising as the time shrinks (the caller bounds the step)."""
     if len(accepted) < 2:
         return None
     (T1, r1), (T2, r2) = accepted[-2], accepted[-1]
     if not (T2 < T1 and 0 < r1 < r2 < target):
         return None
     slope = (math.log(r2) - math.log(r1)) / (T2 - T1)  # < 0
-    new = T2 + (math.log(target) - math.log(r2)) / slope
-    return float(min(T2 * (1.0 - time_tol), max(T2 * (1.0 - longest_step), new)))
+    return float(T2 + (math.log(target) - math.log(r2)) / slope)
 
 
 __all__ = ["RetargetCheck", "abandon_rule", "secant_time"]

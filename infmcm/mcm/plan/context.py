@@ -22,8 +22,9 @@ class PassContext:
     """One pass of the planner: the ``mission`` it optimises (the one asked, or a meeting
     round's copy), its ``options``, its sample rule and time grid (``n_elements`` fixed,
     else elements of at most ``element_s``: a meeting round may refine either), how it
-    reports, the ``halt`` that may stop it early, and the ``history`` of its fixed-time
-    solves: (T s, in-sample risk, results)."""
+    reports, the ``halt`` that may stop it early, the IPOPT iterations it may spend
+    (``budget``, None: no limit), and the ``history`` of its fixed-time solves:
+    (T s, in-sample risk, results)."""
 
     mission: object
     options: PlanOptions
@@ -33,7 +34,16 @@ class PassContext:
     progress: bool = True
     log: object = None
     halt: Halt = field(default_factory=Halt)
+    budget: int | None = None
     history: list = field(default_factory=list)
+
+    def iterations(self) -> int:
+        """IPOPT iterations of the pass's solves so far."""
+        return sum(res.iterations for _, _, res in self.history)
+
+    def budget_left(self) -> float:
+        """IPOPT iterations the pass may still start solves with (inf: no budget)."""
+        return math.inf if self.budget is None else self.budget - self.iterations()
 
     def halted(self) -> bool:
         """Whether the run was asked to stop (an interrupt, its deadline)."""

@@ -115,11 +115,19 @@ class PlanOptions:
     # ---------------------------------------------------------------- advanced
     strategy: str = _opt("shorten", "the minimum-time search: shorten (cut a plan where its "
                          "risk is met, re-optimise) or time_search (a root search on T)", "advanced")
-    max_steps: int = _opt(8, "fixed-time solves per pass at most", "advanced")
+    max_iterations: int = _opt(6000, "the planning's budget: IPOPT iterations of all its fixed-time "
+                               "solves; no solve starts past it, and a search it stops is "
+                               "'feasible', not 'optimal'", "advanced")
+    max_steps: int | None = _opt(None, "fixed-time solves per pass at most (none: until the time "
+                                 "search brackets the minimum or the budget runs out)", "advanced",
+                                 flag=_none_or(int))
     risk_band: float = _opt(0.03, "cuts aim at (1 - risk_band / 2) x the asked risk; time_search "
                             "stops inside [(1 - risk_band) R, R]", "advanced")
-    time_tol: float = _opt(0.005, "a cut that shortens the mission by less than this fraction "
-                           "ends the search", "advanced")
+    time_tol: float = _opt(0.01, "the time search has converged when the shortest mission time "
+                           "meeting the risk and the longest found to miss it are within this "
+                           "fraction of the first", "advanced")
+    fair_share: float = _opt(0.5, "a plan is 'optimal' only if every vehicle finds at least this "
+                             "fraction of an equal share (1 / vehicles) of the detections", "advanced")
     start_time_s: float | None = _opt(None, "the first solve's mission time, seconds (none: "
                                       "0.95 x the flat-floor sweep-width time)", "advanced",
                                       flag=_none_or(float))
@@ -188,9 +196,11 @@ class PlanOptions:
             bad("meet", f"choose one of {', '.join(map(repr, MEET))}")
         if self.strategy not in STRATEGIES:
             bad("strategy", f"choose one of {', '.join(map(repr, STRATEGIES))}")
-        whole("max_steps", 1)
+        whole("max_iterations", 1)
+        whole("max_steps", 1, allow_none=True)
+        number("fair_share", lambda v: 0 <= v <= 1, "give a fraction of an equal share in [0, 1], e.g. 0.5")
         number("risk_band", lambda v: 0 < v < 1, "give a fraction in (0, 1), e.g. 0.03")
-        number("time_tol", lambda v: 0 < v < 1, "give a fraction in (0, 1), e.g. 0.005")
+        number("time_tol", lambda v: 0 < v < 1, "give a fraction in (0, 1), e.g. 0.01")
         number("start_time_s", lambda v: v > 0, "give seconds > 0, or None", allow_none=True)
         number("retarget", lambda v: 0 < v <= 1, "give a fraction of the asked risk in (0, 1], "
                "e.g. 0.5, or None", allow_none=True)

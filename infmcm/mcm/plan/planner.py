@@ -8,7 +8,11 @@
 2. while that validated upper bound misses the requested risk R, up to
    ``options.meet_rounds`` more passes, each set up by the meeting rule
    (:mod:`.meeting`) and started from the plans found so far;
-3. the result: the shortest validated pass that meets R, else the one closest to it.
+3. the result: the shortest validated pass that meets R, else the one closest to it,
+   with its verdict (:mod:`.status`): 'optimal', 'feasible' or 'not_met'.
+
+The budget ``options.max_iterations`` counts the IPOPT iterations of every pass: no
+solve starts once it is spent.
 
 A :class:`~.halt.Halt` (an interrupt, a deadline) ends the search early: no further
 solve or round starts, the kept plan is the best accepted so far, validated as usual,
@@ -22,6 +26,7 @@ from __future__ import annotations
 import time as _time
 
 from ...errors import ModelError
+from ..fleet import fleet_report
 from ..result import MissionResult
 from ..validation import validate
 from .checks import RetargetCheck
@@ -29,7 +34,11 @@ from .context import PassContext, risk_of
 from .halt import Halt
 from .meeting import MEETING_RULES, RoundState
 from .options import PlanOptions
+from .status import judge
 from .strategies import STRATEGY_CLASSES
+
+#: Samples of the fleet report that judges each vehicle's share of the detections.
+FLEET_SAMPLES = 2048
 
 
 def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None, halt=None) -> MissionResult:
@@ -50,7 +59,9 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
         return RetargetCheck(mission, k, state.rule, o.seed, o.validation_factor, o.retarget) if checks_on else None
 
     check = retarget_for(0)
-    out = run_pass(mission, o, state, warm_start, (), check, progress, log, halt)
+    spent = 0  # IPOPT iterations of the passes so far (PlanOptions.max_iterations)
+    out = run_pass(mission, o, state, warm_start, (), check, progress, log, halt, o.max_iterations)
+    spent += out.iterations_total
     if o.validate:
         out.validation = _validation(mission, out, state.rule, o, 0, check)
     rounds = [out]
@@ -59,7 +70,7 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
         rule_obj = MEETING_RULES[o.meet](mission, o)
         for k in range(1, o.meet_rounds + 1):
             last = rounds[-1]
-            if halt.reason() is not None:
+            if halt.reason() is not None or spent >= o.max_iterations:
                 break
             if not (last.results.success and last.converged) or last.validation.ci95[1] <= mission.risk:
                 break  # met, or the pass did not reach the risk in sample: nothing to meet
@@ -72,7 +83,9 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
                 log(f"  meet ({o.meet}) round {k + 1}: validated upper bound "
                     f"{last.validation.ci95[1]:.4f} > {mission.risk:.4f}; {what}")
             check = retarget_for(k)
-            nxt = run_pass(sub, o, state, warm, plans, check, progress, log, halt)
+            nxt = run_pass(sub, o, state, warm, plans, check, progress, log, halt,
+                           o.max_iterations - spent)
+            spent += nxt.iterations_total
             if nxt.results.success:
                 nxt.validation = _validation(mission, nxt, state.rule, o, k, check)
             nxt.mission = mission
@@ -97,15 +110,22 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
     out.stopped = halt.reason()
     if out.stopped and log:
         log(f"  planner: {out.stopped.replace('_', ' ')}; kept the plan at T = {out.mission_time_s:.2f} s")
+    if o.validate and out.results.success and len(mission.vehicles) > 1:
+        out.fleet = fleet_report(mission, out.track, n_samples=FLEET_SAMPLES)
+    out.status, out.status_reason = judge(out, o)
+    if log:
+        log(f"  planner: {out.status}: {out.status_reason}")
     return out
 
 
-def run_pass(mission, options, state, warm_start, plans, retarget, progress, log, halt=None) -> MissionResult:
+def run_pass(mission, options, state, warm_start, plans, retarget, progress, log, halt=None,
+             budget=None) -> MissionResult:
     """One pass on ``mission`` (the one asked, or a meeting round's copy) with the
-    strategy of ``options``, on ``state``'s samples and grid. Not validated."""
+    strategy of ``options``, on ``state``'s samples and grid, starting no solve once it
+    has spent ``budget`` IPOPT iterations (None: no limit). Not validated."""
     first_tf = mission.initial_mission_time() if options.start_time_s is None else float(options.start_time_s)
     ctx = PassContext(mission, options, state.rule, state.element_s, state.n_elements, progress, log,
-                      Halt() if halt is None else halt)
+                      Halt() if halt is None else halt, budget)
     t0 = _time.perf_counter()
     strategy = STRATEGY_CLASSES[options.strategy]()
     got = strategy.search(ctx, warm_start, plans, first_tf, retarget)
@@ -118,7 +138,8 @@ def run_pass(mission, options, state, warm_start, plans, retarget, progress, log
                          history=[(t, r, x.ipopt_status, x.iterations) for t, r, x in history],
                          iterations_total=sum(x.iterations for _, _, x in history),
                          converged=bool(got.met) and res.success, plans=list(got.found),
-                         samples=state.rule, planned_on=mission)
+                         samples=state.rule, planned_on=mission, bracket_s=tuple(got.bracket),
+                         search_ended=got.ended)
 
 
 def _validation(mission, result, rule, options, k, check):

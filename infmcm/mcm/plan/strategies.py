@@ -22,15 +22,31 @@ from .checks import abandon_rule, secant_time
 from .cuts import cut_time
 
 
+#: How far one step of the 'shorten' search may shorten the best plan (relative).
+LONGEST_STEP = 0.25
+#: How far a secant step may shorten it (relative): the risk of the plans that local
+#: searches find is not smooth in T, so a long extrapolation tends to miss.
+SECANT_STEP = 0.05
+#: Inside a bracket, the next time lies at least this fraction of the bracket's width
+#: above its lower end.
+BRACKET_MARGIN = 0.2
+
+
 @dataclass
 class SearchOutcome:
     """A pass's search: the (model, results) of the plan it keeps, whether it reached the
-    risk (``met``), and the (T, track) of every plan it accepted."""
+    risk (``met``), the (T, track) of every plan it accepted, the ``bracket`` (longest
+    mission time found to miss the risk or None, shortest found to meet it or None), and
+    why it ended (``ended``): 'bracketed' (the two ends within ``time_tol``: converged),
+    'budget' (``max_iterations`` spent), 'max_steps', 'halted', 'tf_bound' (the longest
+    allowed time misses the risk) or 'in_band' (time_search's risk band)."""
 
     model: object
     results: object
     met: bool
     found: list = field(default_factory=list)
+    bracket: tuple = (None, None)
+    ended: str = "max_steps"
 
 
 class Strategy(Protocol):
@@ -39,35 +55,49 @@ class Strategy(Protocol):
     def search(self, ctx, warm_start, plans, first_tf, retarget) -> SearchOutcome: ...
 
 
+def _stop_before_solve(ctx, step):
+    """Why the search must not start another solve, or None."""
+    o = ctx.options
+    if step > 0 and ctx.halted():
+        return "halted"
+    if o.max_steps is not None and step >= o.max_steps:
+        return "max_steps"
+    if ctx.budget_left() <= 0:
+        return "budget"
+    return None
+
+
 class Shorten:
-    """Solve min risk at a mission time T whose plan meets the requested risk R; cut that
-    plan where its in-sample risk reaches (1 - band/2) R, which is a plan for the shorter
-    time with the same dynamics up to the cut; re-optimise at the cut time starting from
-    it; repeat until a cut shortens the mission by less than ``time_tol`` (relative), or
-    until the re-optimised cut no longer meets R twice running (the second try halves
-    the cut). Every accepted plan meets R and each starts where the one before ended, so
-    the search descends in time; the result is the shortest accepted plan.
+    """A bracketing search on the mission time T, each step a fixed-time solve
+    (min risk at T) started from the best plan so far cut at T.
 
-    Before a first plan meets R the time grows by the exponential model risk = exp(-c T)
-    (by 1.1-1.5 x), from the warm start's track or the spiral laid for it. ``plans`` of
-    earlier passes: the shortest whose in-sample risk here reaches the target is cut
-    there and starts the search; should its re-optimisation miss R, that plan is cut half
-    as far, once, before the time grows.
+    Before a first plan meets the requested risk R the time grows by the exponential
+    model risk = exp(-c T) (by 1.1-1.5 x), from the warm start's track or the spiral laid
+    for it; every time that misses is the bracket's lower end. Once a plan meets R (the
+    bracket's upper end, the best plan), the next time is the earliest of: where that
+    plan's own in-sample risk reaches (1 - band/2) x the asked risk (a cut: the plan
+    stopped there is a plan for the shorter time, same dynamics up to the cut), and the
+    secant of the last two accepted plans' (T, log risk) (a re-optimised plan at a
+    shorter time is safer than its cut, so cuts alone creep); at most
+    :data:`LONGEST_STEP` shorter. A time that misses becomes the lower end, after which
+    the next time is the regula falsi of log risk inside the bracket. Every step
+    shortens the best plan by at least ``time_tol``, so a cut that would gain less is a
+    probe at exactly ``time_tol`` shorter: the search ends when the bracket is within
+    ``time_tol`` (``ended`` 'bracketed', the minimum time found to that tolerance),
+    when the budget (``max_iterations``, ``max_steps``) is spent, or when halted.
 
-    With a ``retarget`` check a plan it validates is accepted on its fresh-sample bound,
-    and the asked in-sample risk follows the measured gap; a plan that met the ask in
-    sample and missed only on fresh samples does not count towards the two misses. With
-    ``abandon`` a cut plan's re-optimisation that has lost it is stopped early. When a
-    cut would gain under ``time_tol`` while the risk is below (1 - band) x the ask, the
-    next time is the secant of the last two accepted plans' (T, log risk) (at most 5 %
-    shorter), instead of stopping: a re-optimised plan's risk at a shorter time is lower
-    than the cut plan's, so cuts alone stop with room to spare."""
+    ``plans`` of earlier passes: the shortest whose in-sample risk here reaches the
+    target is cut there and starts the search; should its re-optimisation miss R, that
+    plan is cut half as far, once, before the time grows. With a ``retarget`` check a
+    plan it validates is accepted on its fresh-sample bound, and the asked in-sample
+    risk follows the measured gap. With ``abandon`` a cut plan's re-optimisation that
+    has lost it is stopped early: a miss of unknown risk (the bracket is halved)."""
 
     name = "shorten"
 
     def search(self, ctx, warm_start, plans, first_tf, retarget) -> SearchOutcome:
         mission, o, log, history = ctx.mission, ctx.options, ctx.log, ctx.history
-        risk_band, time_tol = o.risk_band, o.time_tol
+        risk_band, tol = o.risk_band, o.time_tol
         asked = mission.risk
         target = asked * (1.0 - risk_band / 2)
         pts = ctx.samples.samples(mission.area.distribution())
@@ -88,87 +118,120 @@ class Shorten:
                 log(f"  shorten: starting from an earlier plan cut at T = {cut:.2f} s")
         found = []
         accepted = []  # (T, in-sample risk) of this pass's accepted plans
-        chosen, best_track, best_tf, settled, failed = None, None, None, False, 0
-        for step in range(o.max_steps):
-            if step > 0 and ctx.halted():
+        best = None  # (model, results, T, track, in-sample risk): the shortest accepted plan
+        # (T, in-sample risk or NaN, the accepted plan it started from (-1: none)): the
+        # longest time found to miss, below the best plan's
+        lo = None
+        ended, step, how = None, 0, None
+        while True:
+            ended = _stop_before_solve(ctx, step)
+            if ended:
                 break
+            step += 1
             tf = float(np.clip(tf, *mission.tf_bounds))
             stop = abandon_rule(o.abandon, asked) if (o.abandon is not None and from_cut) else None
-            model, res, R = ctx.solve_at(tf, guess, start, f"shorten step {step + 1}", stop=stop)
+            label = f"shorten step {step}" + (f" ({how})" if how else "")
+            model, res, R = ctx.solve_at(tf, guess, start, label, stop=stop)
             if ctx.halted():
+                ended = "halted"
                 break  # the solve was cut short: its point is no plan
             if log and stop is not None and "stop rule" in str(getattr(res, "message", "")):
                 log(f"  shorten: {res.message}")
             start = None
             ok = res.success and np.isfinite(R) and R <= asked
-            track, got = None, None
+            track = None
             if retarget is not None and res.success and np.isfinite(R):
                 track = mission.track_from(res, model)
                 got = retarget(track, R, res, asked)
                 if got is not None:
                     # validated: met on fresh samples is the test, and the ask follows the gap
                     ev, asked_now, ok = got
-                    in_sample_ok = R <= asked
                     if log:
                         log(f"  shorten: T = {tf:.2f} s validated at {ev.ci95[1]:.4f} (upper bound; "
                             f"{'meets' if ok else 'misses'} the risk) for {R:.4f} in sample; "
                             f"asking {asked_now:.4f} in sample from here")
                     asked = asked_now
                     target = asked * (1.0 - risk_band / 2)
-            if not ok and chosen is None and origin is not None:
+            if not ok and best is None and origin is not None:
                 # the re-optimised cut of an earlier plan missed R: cut that plan half as
-                # far (as a missed cut within a search is retried), once, before growing
-                # the time from the plan laid for it
+                # far, once, before growing the time from the plan laid for it
                 T_o, tr = origin
                 origin = None
                 tf = T_o - 0.5 * (T_o - tf)
-                guess, from_cut = tr.truncated(tf), True
+                guess, from_cut, how = tr.truncated(tf), True, "the earlier plan cut half as far"
                 if log:
                     log(f"  shorten: the re-optimised cut missed the risk ({R:.4f}); the earlier "
                         f"plan cut half as far, at T = {tf:.2f} s")
                 continue
-            if not ok and chosen is None:
-                if res.success and np.isfinite(R):
+            r_miss = R if (res.success and np.isfinite(R) and 0 < R < 1) else float("nan")
+            if not ok and best is None:
+                lo = (tf, r_miss, -1) if lo is None or tf > lo[0] else lo
+                if tf >= mission.tf_bounds[1]:
+                    ended = "tf_bound"
+                    break
+                if np.isfinite(r_miss):
                     grow = math.log(target) / math.log(min(max(R, 1e-12), 0.999))
                     tf *= min(1.5, max(1.1, grow))
                 else:
                     tf *= 1.2
-                guess, from_cut = base_guess, False
+                guess, from_cut, how = base_guess, False, "the time grown: no plan meets the risk yet"
                 continue
-            if not ok:
-                # a plan that met the ask in sample but missed on fresh samples showed the
-                # ask too high, not the cut too long: it does not count towards stopping
-                if not (got is not None and in_sample_ok):
-                    failed += 1
-                if failed >= 2:
-                    break
-                # halve the cut: from the best plan, cut half as far
-                tf = best_tf - 0.5 * (best_tf - tf)
-                guess, from_cut = best_track.truncated(tf), True
-                continue
-            failed = 0
-            chosen = (model, res)
-            best_track, best_tf = (track or mission.track_from(res, model)), tf
-            found.append((tf, best_track))
-            accepted.append((tf, R))
-            cut = cut_time(mission, best_track, target, pts)
-            if cut >= tf * (1.0 - time_tol) and R < (1.0 - risk_band) * asked:
-                step_to = secant_time(accepted, target, time_tol)
-                if step_to is not None:
-                    if log:
-                        log(f"  shorten: the cut gains under {100 * time_tol:g} % with the risk "
-                            f"{R:.4f} below {(1.0 - risk_band) * asked:.4f}; the secant of the "
-                            f"accepted plans' log risks over T gives T = {step_to:.2f} s")
-                    cut = step_to
-            if cut >= tf * (1.0 - time_tol):
-                settled = True
+            if ok:
+                track = track or mission.track_from(res, model)
+                best = (model, res, tf, track, R)
+                found.append((tf, track))
+                accepted.append((tf, R))
+                if lo is not None and lo[0] >= tf:
+                    lo = None  # a shorter plan met the risk after all: no bracket below it
+            elif lo is None or tf >= lo[0] or lo[2] != len(found) - 1:
+                # a miss below the best plan, re-optimised from it: the bracket's lower end
+                lo = (tf, r_miss, len(found) - 1)
+            T_hi = best[2]
+            if lo is not None and lo[2] == len(found) - 1 and T_hi - lo[0] <= tol * T_hi * (1 + 1e-9):
+                ended = "bracketed"
                 break
-            guess, tf, from_cut = best_track.truncated(cut), cut, True
-        if chosen is None:
-            return SearchOutcome(model, history[-1][2], False, found)
-        if log and not settled and not ctx.halted():
-            log(f"  shorten: kept T = {best_tf:.2f} s (the shortest plan meeting the risk)")
-        return SearchOutcome(chosen[0], chosen[1], True, found)
+            tf, how = self._next_time(mission, best, lo, accepted, target, tol, pts)
+            guess, from_cut = best[3].truncated(tf), True
+        bracket = (None if lo is None else lo[0], None if best is None else best[2])
+        if best is None:
+            return SearchOutcome(model, history[-1][2], False, found, bracket, ended)
+        if log and not ctx.halted():
+            width = "" if lo is None else f", {100 * (best[2] - lo[0]) / best[2]:.2f} % above a miss"
+            log(f"  shorten: kept T = {best[2]:.2f} s (the shortest plan meeting the risk{width}; "
+                f"the search {_ENDED[ended]})")
+        return SearchOutcome(best[0], best[1], True, found, bracket, ended)
+
+    @staticmethod
+    def _next_time(mission, best, lo, accepted, target, tol, pts):
+        """(the next mission time below the best plan's, how it was chosen): see the
+        class docstring."""
+        T_hi = best[2]
+        probe = T_hi * (1.0 - tol)
+        cut = cut_time(mission, best[3], target, pts)
+        nxt, how = cut, "the cut where the best plan reaches the target"
+        if lo is None:
+            if cut >= probe:
+                sec = secant_time(accepted, target)
+                if sec is not None and sec < probe:
+                    nxt, how = max(sec, T_hi * (1.0 - SECANT_STEP)), "the secant of the accepted plans' log risks"
+            nxt = max(nxt, T_hi * (1.0 - LONGEST_STEP))
+        elif T_hi - lo[0] <= tol * T_hi * (1 + 1e-9):
+            # the longest miss is within the tolerance but was re-optimised from an
+            # earlier plan: the bracket holds once the best plan itself misses there
+            nxt = probe
+        else:
+            width = T_hi - lo[0]
+            if T_hi - 0.5 * width < nxt:
+                nxt, how = T_hi - 0.5 * width, "halfway to the longest miss"
+            nxt = max(nxt, lo[0] + BRACKET_MARGIN * width)
+        if nxt >= probe:
+            nxt, how = probe, f"a probe {100 * tol:g} % shorter (the bracket's tolerance)"
+        return float(nxt), how
+
+
+_ENDED = {"bracketed": "bracketed the minimum to its tolerance", "budget": "spent its budget",
+          "max_steps": "ran its max_steps", "halted": "was halted",
+          "tf_bound": "reached the longest mission time allowed", "in_band": "reached the risk band"}
 
 
 class TimeSearch:
@@ -186,28 +249,34 @@ class TimeSearch:
         tf = warm_start.mission_time_s if isinstance(warm_start, MissionResult) else first_tf
         ws = warm_start.results if isinstance(warm_start, MissionResult) else warm_start
         target = mission.risk * (1.0 - o.risk_band / 2)
-        chosen, met, first = None, False, True
-        for step in range(o.max_steps):
-            if step > 0 and ctx.halted():
+        chosen, met, first, step, ended = None, False, True, 0, None
+        while True:
+            ended = _stop_before_solve(ctx, step)
+            if ended:
                 break
+            step += 1
             tf = float(np.clip(tf, *mission.tf_bounds))
-            model, res, R = ctx.solve_at(tf, None, ws if first else None, f"time search step {step + 1}")
+            model, res, R = ctx.solve_at(tf, None, ws if first else None, f"time search step {step}")
             first = False
             if ctx.halted():
+                ended = "halted"
                 break  # the solve was cut short: its point is no plan
             if res.success and R <= mission.risk and (chosen is None or tf < chosen[2]):
                 chosen = (model, res, tf)
             if res.success and (1.0 - o.risk_band) * mission.risk <= R <= mission.risk:
-                chosen, met = (model, res, tf), True
+                chosen, met, ended = (model, res, tf), True, "in_band"
                 break
             lo = [t for t, r, x in history if x.success and r > mission.risk and chosen and t < chosen[2]]
             if chosen is not None and lo and chosen[2] - max(lo) <= o.time_tol * chosen[2]:
-                met = True  # the minimum time is bracketed to within time_tol
+                met, ended = True, "bracketed"  # the minimum time is bracketed to within time_tol
                 break
             tf = next_time(mission.risk, history, target)
+        misses = [t for t, r, x in history if x.success and r > mission.risk
+                  and (chosen is None or t < chosen[2])]
+        bracket = (max(misses) if misses else None, None if chosen is None else chosen[2])
         if chosen is None:
-            chosen = (model, history[-1][2], tf)
-        return SearchOutcome(chosen[0], chosen[1], met)
+            return SearchOutcome(model, history[-1][2], False, [], bracket, ended)
+        return SearchOutcome(chosen[0], chosen[1], chosen is not None, [], bracket, ended)
 
 
 def next_time(risk, history, target):
@@ -235,4 +304,5 @@ def next_time(risk, history, target):
 #: name -> strategy class (``PlanOptions.strategy``)
 STRATEGY_CLASSES = {"shorten": Shorten, "time_search": TimeSearch}
 
-__all__ = ["STRATEGY_CLASSES", "SearchOutcome", "Shorten", "Strategy", "TimeSearch", "next_time"]
+__all__ = ["BRACKET_MARGIN", "LONGEST_STEP", "SECANT_STEP", "STRATEGY_CLASSES", "SearchOutcome", "Shorten", "Strategy",
+           "TimeSearch", "next_time"]
