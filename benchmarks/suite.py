@@ -1,89 +1,103 @@
 """The planner on the scenario suite (``scenarios/suite.py``): every mission planned with
-the default options through ``infmcm run``, beside its lawnmower baseline.
+the default options, beside its lawnmower baseline, as tasks on the sweep engine
+(dask.distributed; ``infmcm.sweep``).
 
-    .venv/bin/python benchmarks/suite.py [--cases l_basin,channel,...] [--jobs 1] [--flags "..."] [--json OUT]
+    .venv/bin/python benchmarks/suite.py [--cases l_basin,channel,...] [--workers 1] [--flags "..."]
+                                         [--out DIR] [--resume] [--scheduler tcp://HOST:PORT]
 
 Per mission: status, mission time, validated risk with its 95 % interval, the gap
 between the requested risk and the validated upper bound (points; a large gap is a plan
-far safer than asked, i.e. a mission longer than needed), compute, IPOPT iterations,
-the lawnmower baseline's time and the plan's time over it, and each vehicle's share of
-the detections and time outside the area. Each mission is its own subprocess, with one
-BLAS/OpenMP and one numba thread unless the environment says otherwise; ``--jobs 2``
-runs two at a time. ``--flags`` are planner flags for every run (a quick check:
-``--flags "--n-elements 8 --n-samples 32 --max-steps 2"``).
+far safer than asked, i.e. a mission longer than needed), the time bracket's width,
+compute, IPOPT iterations, the lawnmower baseline's time and the plan's time over it,
+and each vehicle's share of the detections and time outside the area. Each mission is
+one task (``infmcm run ... --baseline lawnmower`` in a child process, one thread);
+``--workers 2`` runs two at a time on a local cluster, ``--scheduler`` on a running
+one. ``--flags`` are planner flags for every run (a quick check: ``--flags
+"--n-elements 8 --n-samples 32 --max-steps 2"``). The rows stay in
+``DIR/results.parquet`` (``--resume`` runs only the missing ones).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import shlex
-import subprocess
 import sys
-import tempfile
-from concurrent.futures import ThreadPoolExecutor
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SUITE = os.path.join(ROOT, "scenarios", "suite.py")
 
 
-def run(case, flags):
-    env = dict(os.environ)
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        env.setdefault(var, "1")
-    with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, "r.json")
-        cmd = [sys.executable, "-m", "infmcm.cli", "run", SUITE, "--case", case, "--quiet",
-               "--baseline", "lawnmower", "--json", out] + flags
-        done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
-        if not os.path.exists(out):
-            tail = (done.stderr.strip() or done.stdout.strip()).splitlines()[-1:]
-            return {"case": case, "status": f"error (exit {done.returncode}): {' '.join(tail)}"}
-        with open(out) as fh:
-            return json.load(fh)
+def options_of(flags):
+    """The PlanOptions that ``infmcm run`` reads from the planner ``flags``."""
+    from infmcm.cli import _parser
+    from infmcm.mcm.plan.options import from_arguments
+
+    return from_arguments(_parser().parse_args(["run", SUITE, *flags]))
+
+
+def _value(row, name):
+    v = row.get(name)
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return None
+    return json.loads(v) if isinstance(v, str) and v[:1] == "[" else v
 
 
 def pct(v):
     return "-" if v is None else f"{100 * v:.2f}"
 
 
+def table(rows) -> str:
+    head = (f"{'mission':>16} {'status':>9} {'R %':>5} {'mission s':>10} {'risk %':>7} {'95 % CI':>13} "
+            f"{'gap pts':>7} {'bracket %':>9} {'compute s':>9} {'its':>5} {'lawnmower s':>11} {'ratio':>6}"
+            f"  shares % / outside s")
+    lines = [head]
+    for r in rows:
+        get = lambda k: _value(r, k)
+        R, low, high = get("requested_risk"), get("risk_validated_low"), get("risk_validated_high")
+        gap = None if R is None or high is None else 100 * (R - high)
+        lo, hi = get("time_bracket_s") or (None, None)
+        width = None if lo is None or hi is None else 100 * (hi - lo) / hi
+        status = get("status") or r.get("task_status")  # the planner's, where the run wrote its record
+        shares = " ".join(pct(v) for v in get("vehicles_detection_share") or [])
+        outside = " ".join(f"{v:.0f}" for v in get("vehicles_time_outside_s") or [])
+        mt, comp, lm, ratio, its = (get(k) for k in ("mission_time_s", "compute_time_s", "baseline_mission_time_s",
+                                                     "mission_time_ratio_to_baseline", "iterations"))
+        num = lambda v, w, d: "-".rjust(w) if v is None else f"{v:{w}.{d}f}"
+        lines.append(
+            f"{r['case']:>16} {str(status)[:9]:>9} {pct(R):>5} {num(mt, 10, 2)} {pct(get('risk_validated')):>7} "
+            f"{pct(low) + '-' + pct(high):>13} {num(gap, 7, 2)} {num(width, 9, 2)} {num(comp, 9, 1)} "
+            f"{'-' if its is None else int(its):>5} {num(lm, 11, 2)} {num(ratio, 6, 3)}  {shares} / {outside}")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     sys.path.insert(0, os.path.join(ROOT, "scenarios"))
     import suite
 
+    from infmcm.sweep.driver import run_tasks
+    from infmcm.sweep.tasks import Task
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default=",".join(suite.CASES))
-    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--scheduler", default=None)
     ap.add_argument("--flags", default="")
-    ap.add_argument("--json", default=None)
+    ap.add_argument("--out", default=os.path.join(ROOT, "results", "suite"))
+    ap.add_argument("--resume", action="store_true")
     args = ap.parse_args(argv)
     cases = args.cases.split(",")
     unknown = [c for c in cases if c not in suite.CASES]
     if unknown:
         ap.error(f"unknown cases {unknown}; the suite's: {', '.join(suite.CASES)}")
-    flags = shlex.split(args.flags)
-    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        recs = list(pool.map(lambda c: run(c, flags), cases))
-    print(f"{'mission':>16} {'status':>18} {'R %':>5} {'mission s':>10} {'risk %':>7} {'95 % CI':>13} "
-          f"{'gap pts':>7} {'compute s':>9} {'its':>5} {'lawnmower s':>11} {'ratio':>6}  shares / outside s")
-    for r in recs:
-        ci = r.get("risk_validated_ci95") or [None, None]
-        R = r.get("requested_risk")
-        gap = None if R is None or ci[1] is None else 100 * (R - ci[1])
-        shares = " ".join(pct(v) for v in r.get("vehicles_detection_share") or [])
-        outside = " ".join(f"{v:.0f}" for v in r.get("vehicles_time_outside_s") or [])
-        mt, comp, lm, ratio = (r.get(k) for k in ("mission_time_s", "compute_time_s", "baseline_mission_time_s",
-                                                  "mission_time_ratio_to_baseline"))
-        print(f"{r['case']:>16} {str(r.get('status'))[:18]:>18} {pct(R):>5} "
-              f"{'-' if mt is None else f'{mt:10.2f}':>10} {pct(r.get('risk_validated')):>7} "
-              f"{pct(ci[0]) + '-' + pct(ci[1]):>13} {'-' if gap is None else f'{gap:7.2f}':>7} "
-              f"{'-' if comp is None else f'{comp:9.1f}':>9} {r.get('iterations', '-'):>5} "
-              f"{'-' if lm is None else f'{lm:11.2f}':>11} {'-' if ratio is None else f'{ratio:6.3f}':>6}  "
-              f"{shares} / {outside}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(recs, fh, indent=1)
+    options = options_of(shlex.split(args.flags)).to_dict()
+    tasks = [Task(SUITE, c, None, None, options, baseline="lawnmower") for c in cases]
+    df = run_tasks(tasks, args.out, resume=args.resume, scheduler=args.scheduler,
+                   workers=None if args.scheduler else args.workers)
+    print(table(df.to_dict("records")))
+    print(f"\nrows: {os.path.join(args.out, 'results.parquet')}")
 
 
 if __name__ == "__main__":

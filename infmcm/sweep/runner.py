@@ -59,6 +59,8 @@ def run_arguments(task: Task, out_dir: str) -> list[str]:
         args += ["--vehicles", str(task.vehicles)]
     if task.risk is not None:
         args += ["--risk", repr(task.risk)]
+    if task.baseline is not None:
+        args += ["--baseline", task.baseline]
     default = PlanOptions().to_dict()
     for f in dataclasses.fields(PlanOptions):
         value = task.options[f.name]

@@ -24,7 +24,8 @@ from ..mcm.plan.options import PlanOptions
 class Task:
     """One planning run. ``vehicles`` and ``risk`` None keep the scenario's own;
     ``options`` are a full :meth:`PlanOptions.to_dict`; ``start`` numbers the start
-    variant of a multi-start (0: the default start)."""
+    variant of a multi-start (0: the default start); ``baseline`` (e.g. 'lawnmower')
+    also plans that baseline beside the plan (``infmcm run --baseline``)."""
 
     scenario: str
     case: str
@@ -32,13 +33,17 @@ class Task:
     risk: float | None
     options: dict
     start: int = 0
+    baseline: str | None = None
 
     @property
     def key(self) -> str:
         """``c<case>_v<vehicles>_r<risk>_s<seed>_k<start>_<hash>``: readable and unique."""
-        blob = json.dumps({"scenario": os.path.abspath(self.scenario), "case": self.case,
-                           "vehicles": self.vehicles, "risk": self.risk, "options": self.options,
-                           "start": self.start}, sort_keys=True)
+        named = {"scenario": os.path.abspath(self.scenario), "case": self.case,
+                 "vehicles": self.vehicles, "risk": self.risk, "options": self.options,
+                 "start": self.start}
+        if self.baseline is not None:  # the keys of tasks without one stay as they were
+            named["baseline"] = self.baseline
+        blob = json.dumps(named, sort_keys=True)
         digest = hashlib.sha256(blob.encode()).hexdigest()[:8]
         v = "-" if self.vehicles is None else self.vehicles
         r = "-" if self.risk is None else f"{self.risk:g}"

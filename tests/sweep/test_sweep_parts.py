@@ -62,6 +62,16 @@ def test_a_tasks_arguments_give_back_its_options():
         assert options_from_dict(task.options) == task.plan_options()
 
 
+def test_a_task_with_a_baseline_asks_run_for_it_and_has_its_own_key():
+    import dataclasses
+
+    (task,) = grid(TINY, ["1"], options=PlanOptions(n_elements=6))
+    with_base = dataclasses.replace(task, baseline="lawnmower")
+    args = _parser().parse_args(run_arguments(with_base, "/tmp/x"))
+    assert args.baseline == "lawnmower" and _parser().parse_args(run_arguments(task, "/tmp/x")).baseline is None
+    assert with_base.key != task.key and with_base.key.startswith("c1_v-_r-_s0_k0_")
+
+
 def test_start_variants_differ_and_start_zero_is_the_default():
     opts = PlanOptions()
     tasks = start_tasks(PAPER, "1", 1, None, opts, 8)
