@@ -598,6 +598,7 @@ FLAG_VALUES = {
     "solve_time_limit": (["--solve-time-limit", "30"], 30.0),
     "spiral_turn": (["--spiral-turn", "-1"], -1),
     "spiral_phase_rad": (["--spiral-phase-rad", "3.14"], 3.14),
+    "start": (["--start", "split"], "split"),
 }
 
 

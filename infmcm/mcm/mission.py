@@ -22,6 +22,7 @@ from ..dsl import (Constraint, InfiniteModel, InfiniteParameter, InfiniteVar, In
                    Objective, Parameter, RandomParameter, Var, deriv, exp, expect, integral)
 from ..errors import ModelError
 from . import guess as _guess
+from . import partition as _partition
 from . import validation as _validation
 from .area import BoxArea
 from .plan.options import PlanOptions
@@ -241,14 +242,20 @@ class SearchMission:
             raise ModelError(f"initial_mission_time margin = {margin!r}; give a positive factor, e.g. 1.1")
         return float(np.clip(margin * self.sweep_time(), *self.tf_bounds))
 
-    def initial_track(self, n=400, mission_time_s=None, turn=1, phase_rad=0.0) -> Track:
-        """The starting track for ``mission_time_s`` (default :meth:`initial_mission_time`):
-        an Archimedean spiral from each vehicle's start, arm spacing n_vehicles x W
-        (:func:`infmcm.mcm.guess.spiral`); it follows the vehicle kinematics. ``turn``
-        (1 anticlockwise, -1 clockwise) and ``phase_rad`` (a rotation about the start)
-        give the start variants of a multi-start (``PlanOptions.spiral_turn``,
-        ``spiral_phase_rad``)."""
+    def initial_track(self, n=400, mission_time_s=None, turn=1, phase_rad=0.0, start="spiral") -> Track:
+        """The starting track for ``mission_time_s`` (default :meth:`initial_mission_time`).
+        ``start`` 'spiral': an Archimedean spiral from each vehicle's start, arm spacing
+        n_vehicles x W (:func:`infmcm.mcm.guess.spiral`); it follows the vehicle
+        kinematics. ``turn`` (1 anticlockwise, -1 clockwise) and ``phase_rad`` (a
+        rotation about the start) give the start variants of a multi-start
+        (``PlanOptions.spiral_turn``, ``spiral_phase_rad``). 'split': the area split
+        into equal parts, each vehicle sent to its own and laying lanes over it
+        (:func:`infmcm.mcm.partition.split_track`; ``turn`` and ``phase_rad`` vary only
+        the spiral). 'auto': the one :func:`infmcm.mcm.partition.start_kind` picks
+        (``PlanOptions.start``)."""
         tf = self.initial_mission_time() if mission_time_s is None else mission_time_s
+        if _partition.start_kind(self, start) == "split":
+            return _partition.split_track(self, tf, n=n)
         return _guess.spiral(self.vehicles, self.sweep_width(), tf, self.length_unit_m, n=n,
                              turn=turn, phase_rad=phase_rad)
 

@@ -44,6 +44,7 @@ BAD = {
     "solve_time_limit": [0, -1.0, NAN, INF, "30"],
     "spiral_turn": [0, 2, -2, 1.0, True, "1", None],
     "spiral_phase_rad": [NAN, INF, "0", None, True],
+    "start": ["lanes", "Spiral", None, 1],
 }
 
 
@@ -199,6 +200,7 @@ FLAGS = {
     "solve_time_limit": (["--solve-time-limit", "30"], 30.0),
     "spiral_turn": (["--spiral-turn", "-1"], -1),
     "spiral_phase_rad": (["--spiral-phase-rad", "1.5"], 1.5),
+    "start": (["--start", "spiral"], "spiral"),
 }
 
 

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from ... import Collocation
+from ..partition import start_kind
 from .halt import Halt
 from .options import MIN_ELEMENTS, PlanOptions
 
@@ -46,16 +47,20 @@ class PassContext:
         return default_grid(tf, self.element_s)
 
     def solve_at(self, tf, guess, warm, label, stop=None):
-        """Minimise the risk at mission time ``tf`` from ``guess`` (a Track, or the
-        spiral laid for ``tf``) or the ``warm`` solver results; record and log it. IPOPT
+        """Minimise the risk at mission time ``tf`` from ``guess`` (a Track, or without
+        one the start ``options.start`` names laid for ``tf``) or the ``warm`` solver
+        results; record and log it. IPOPT
         stops within an iteration when the halt fires, else at ``stop``'s word.
         Returns (model, results, in-sample risk)."""
         o = self.options
         start = guess
-        if guess is None and (o.spiral_turn != 1 or o.spiral_phase_rad != 0):
-            # a start variant: the spiral laid for tf, turned or rotated
-            start = self.mission.initial_track(n=400, mission_time_s=tf, turn=o.spiral_turn,
-                                               phase_rad=o.spiral_phase_rad)
+        if guess is None:
+            kind = start_kind(self.mission, o.start)
+            if kind == "split" or o.spiral_turn != 1 or o.spiral_phase_rad != 0:
+                # the split start, or a start variant: the spiral laid for tf, turned or
+                # rotated (else build lays the default spiral itself)
+                start = self.mission.initial_track(n=400, mission_time_s=tf, turn=o.spiral_turn,
+                                                   phase_rad=o.spiral_phase_rad, start=kind)
         model = self.mission.build("min_risk", mission_time_s=tf, guess=start)
         kw = dict(time=self.grid(tf), samples=self.samples,
                   options=o.ipopt_options(from_plan=guess is not None), progress=self.progress,

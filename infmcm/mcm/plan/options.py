@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 from ...errors import ModelError
 from ...sampling import RULES, rule_named
+from ..partition import STARTS
 from .meeting import MEETING_RULES
 from .strategies import STRATEGY_CLASSES
 
@@ -154,6 +155,11 @@ class PlanOptions:
     spiral_phase_rad: float = _opt(0.0, "the starting spiral rotated by this angle about each "
                                    "vehicle's start, radians (a start variant for multi-start)",
                                    "advanced")
+    start: str = _opt("auto", "what a fixed-time solve without a plan starts from: spiral (an "
+                      "interleaved spiral from each vehicle's start), split (the area split into "
+                      "equal parts, one a vehicle, each reached and covered by lanes) or auto "
+                      "(the spiral where the vehicles start inside the area at one point with "
+                      "headings spread evenly, else split)", "advanced")
 
     def __post_init__(self):
         def bad(name, fix):
@@ -228,6 +234,8 @@ class PlanOptions:
                 and self.spiral_turn in (1, -1)):
             bad("spiral_turn", "give 1 (anticlockwise) or -1 (clockwise)")
         number("spiral_phase_rad", lambda v: True, "give an angle in radians, e.g. 1.5708")
+        if not (isinstance(self.start, str) and self.start in STARTS):
+            bad("start", f"choose one of {', '.join(map(repr, STARTS))}")
 
     # ---------------------------------------------------------------- derived
     def replace(self, **changes) -> "PlanOptions":
@@ -325,5 +333,5 @@ def from_arguments(args, base=None) -> PlanOptions:
         raise ModelError(text) from None
 
 
-__all__ = ["IPOPT_OPTIONS", "MEET", "MIN_ELEMENTS", "PlanOptions", "STRATEGIES", "add_arguments",
+__all__ = ["IPOPT_OPTIONS", "MEET", "MIN_ELEMENTS", "PlanOptions", "STARTS", "STRATEGIES", "add_arguments",
            "fields_by_group", "from_arguments"]
