@@ -53,6 +53,9 @@ STARTS = ("auto", "spiral", "split")
 TURN_SHARE = 0.9
 #: Headings within this (rad) of evenly spread count as evenly spread (:func:`start_kind`).
 HEADING_TOL = math.radians(1.0)
+#: The least :func:`spiral_fit` at which several vehicles keep the spiral (the paper's
+#: square 0.91, the suite's u_shape 0.54: ``docs/decisions.md``, the start).
+SPIRAL_FIT = 0.75
 
 
 def polygon_of(area) -> shapely.Polygon:
@@ -256,8 +259,9 @@ def split_track(mission, mission_time_s: float, n: int = 400) -> Track:
 def spiral_shares(mission) -> bool:
     """Whether the interleaved spiral already gives every vehicle its share: all start
     inside the area, at one point, with headings spread evenly (2 pi / n apart, within
-    :data:`HEADING_TOL`), so that their spirals, arms n W apart, interleave. One vehicle
-    inside the area always does."""
+    :data:`HEADING_TOL`), so that their spirals, arms n W apart, interleave, and the
+    spirals fit the area (:func:`spiral_fit` at least :data:`SPIRAL_FIT`). One vehicle
+    inside the area always does: it has the whole area to itself."""
     vs = mission.vehicles
     law = mission.area.distribution()
     if not np.all(law.contains(np.array([[v.x0, v.y0] for v in vs]))):
@@ -268,7 +272,19 @@ def spiral_shares(mission) -> bool:
         return False
     h = np.sort(np.mod([v.heading0 for v in vs], 2 * math.pi))
     gaps = np.diff(np.concatenate((h, [h[0] + 2 * math.pi])))
-    return bool(np.all(np.abs(gaps - 2 * math.pi / len(vs)) <= HEADING_TOL))
+    if not np.all(np.abs(gaps - 2 * math.pi / len(vs)) <= HEADING_TOL):
+        return False
+    return spiral_fit(mission) >= SPIRAL_FIT
+
+
+def spiral_fit(mission) -> float:
+    """The fraction of the disc of the area's size about the first vehicle's start that
+    lies in the area: about the share of the fleet's spirals (which sweep such a disc
+    before they sweep the area) that is search, not open water."""
+    poly = polygon_of(mission.area)
+    v = mission.vehicles[0]
+    disc = shapely.Point(v.x0, v.y0).buffer(math.sqrt(poly.area / math.pi), 256)
+    return float(shapely.intersection(disc, poly).area / disc.area)
 
 
 def start_kind(mission, start: str) -> str:
@@ -281,6 +297,6 @@ def start_kind(mission, start: str) -> str:
     return "spiral" if spiral_shares(mission) else "split"
 
 
-__all__ = ["HEADING_TOL", "STARTS", "TURN_SHARE", "assign", "cut", "equal_parts", "long_axis",
+__all__ = ["HEADING_TOL", "SPIRAL_FIT", "STARTS", "TURN_SHARE", "assign", "cut", "equal_parts", "long_axis",
            "part_path", "polygon_of", "reference_points", "split_area", "split_track",
-           "spiral_shares", "start_kind", "transit_costs"]
+           "spiral_fit", "spiral_shares", "start_kind", "transit_costs"]

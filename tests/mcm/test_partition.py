@@ -147,7 +147,11 @@ def test_auto_keeps_the_spiral_only_where_the_spirals_interleave_inside_the_area
     kind = partition.start_kind
     assert kind(mission(SQUARE, [(14.5, 15, 0)]), "auto") == "spiral"
     assert kind(mission(SQUARE, [(14.5, 15, 0), (14.5, 15, 180)]), "auto") == "spiral"
-    assert kind(mission(U_SHAPE, [(9, 2.5, 0), (9, 2.5, 120), (9, 2.5, 240)]), "auto") == "spiral"
+    # spread evenly from one point, but the spirals would sweep the notch and the open water
+    assert kind(mission(U_SHAPE, [(9, 2.5, 0), (9, 2.5, 120), (9, 2.5, 240)]), "auto") == "split"
+    assert kind(mission(SQUARE, [(15.5, 15, 0), (15.5, 15, 120), (15.5, 15, 240)]), "auto") == "spiral"
+    assert kind(mission(SQUARE, [(6, 6, 0), (6, 6, 180)]), "auto") == "split"  # near a corner
+    assert kind(mission(CHANNEL, [(1, 2, 0)]), "auto") == "spiral"  # one vehicle inside: its own area
     assert kind(mission(L_BASIN, [(3, 3, 0), (3, 3, 90)]), "auto") == "split"  # not spread evenly
     assert kind(mission(NONAGON, [(17.5, 9.5, 90)] * 4), "auto") == "split"  # one heading
     assert kind(mission(CHANNEL, [(-2, 1, 0), (-2, 2, 0), (-2, 3, 0)]), "auto") == "split"  # outside

@@ -159,7 +159,8 @@ class PlanOptions:
                       "interleaved spiral from each vehicle's start), split (the area split into "
                       "equal parts, one a vehicle, each reached and covered by lanes) or auto "
                       "(the spiral where the vehicles start inside the area at one point with "
-                      "headings spread evenly, else split)", "advanced")
+                      "headings spread evenly and their spirals fit the area, else split)",
+                      "advanced")
 
     def __post_init__(self):
         def bad(name, fix):
