@@ -12,9 +12,9 @@ some of them in open water. The split start gives each vehicle its own share ins
    position) where the first has the fraction (k // 2) / k of the piece's area. The cut's
    direction is chosen among the directions of the piece's edges, across them and every
    7.5 degrees: cuts that leave a side in several pieces lose; of the rest, those whose
-   vehicles (sorted along the cut's normal) are nearest their sides by transit, and of
-   those the most compact (the shortest perimeters). Works for any simple polygon,
-   convex or not.
+   vehicles (sorted along the cut's normal) are nearest their sides (the total distance
+   within one turning radius of the least), and of those the most compact (the
+   shortest perimeters). Works for any simple polygon, convex or not.
 2. **Assignment** (:func:`assign`): vehicles to parts by the least total transit cost
    (``scipy.optimize.linear_sum_assignment``), the cost of a part the distance to it
    from the vehicle's start plus that from one turning radius ahead of it (so that
