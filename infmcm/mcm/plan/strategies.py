@@ -27,9 +27,6 @@ LONGEST_STEP = 0.25
 #: How far a secant step may shorten it (relative): the risk of the plans that local
 #: searches find is not smooth in T, so a long extrapolation tends to miss.
 SECANT_STEP = 0.05
-#: Inside a bracket, the next time lies at least this fraction of the bracket's width
-#: above its lower end.
-BRACKET_MARGIN = 0.2
 
 
 @dataclass
@@ -74,15 +71,16 @@ class Shorten:
     Before a first plan meets the requested risk R the time grows by the exponential
     model risk = exp(-c T) (by 1.1-1.5 x), from the warm start's track or the spiral laid
     for it; every time that misses is the bracket's lower end. Once a plan meets R (the
-    bracket's upper end, the best plan), the next time is the earliest of: where that
-    plan's own in-sample risk reaches (1 - band/2) x the asked risk (a cut: the plan
-    stopped there is a plan for the shorter time, same dynamics up to the cut), and the
-    secant of the last two accepted plans' (T, log risk) (a re-optimised plan at a
-    shorter time is safer than its cut, so cuts alone creep); at most
-    :data:`LONGEST_STEP` shorter. A time that misses becomes the lower end, after which
-    the next time is the regula falsi of log risk inside the bracket. Every step
-    shortens the best plan by at least ``time_tol``, so a cut that would gain less is a
-    probe at exactly ``time_tol`` shorter: the search ends when the bracket is within
+    bracket's upper end, the best plan), the next time is where that plan's own
+    in-sample risk reaches (1 - band/2) x the asked risk (a cut: the plan stopped there
+    is a plan for the shorter time, same dynamics up to the cut), at most
+    :data:`LONGEST_STEP` shorter; when the cut gains under ``time_tol``, the secant of
+    the last two accepted plans' (T, log risk), at most :data:`SECANT_STEP` shorter (a
+    re-optimised plan is safer than its cut, so cuts alone creep). A time that misses,
+    re-optimised from the best plan, becomes the lower end; inside the bracket the next
+    time is halfway to it, or the cut when that is the smaller step. Every step
+    shortens the best plan by at least ``time_tol`` (a probe exactly ``time_tol``
+    shorter where it would gain less): the search ends when the bracket is within
     ``time_tol`` (``ended`` 'bracketed', the minimum time found to that tolerance),
     when the budget (``max_iterations``, ``max_steps``) is spent, or when halted.
 
@@ -220,10 +218,12 @@ class Shorten:
             # earlier plan: the bracket holds once the best plan itself misses there
             nxt = probe
         else:
+            # inside a bracket: halfway to the miss, or the cut when it is the smaller
+            # step (a cut at or below the miss has already failed once)
             width = T_hi - lo[0]
-            if T_hi - 0.5 * width < nxt:
-                nxt, how = T_hi - 0.5 * width, "halfway to the longest miss"
-            nxt = max(nxt, lo[0] + BRACKET_MARGIN * width)
+            half = T_hi - 0.5 * width
+            if not half < cut < T_hi:
+                nxt, how = half, "halfway to the longest miss"
         if nxt >= probe:
             nxt, how = probe, f"a probe {100 * tol:g} % shorter (the bracket's tolerance)"
         return float(nxt), how
@@ -304,5 +304,5 @@ def next_time(risk, history, target):
 #: name -> strategy class (``PlanOptions.strategy``)
 STRATEGY_CLASSES = {"shorten": Shorten, "time_search": TimeSearch}
 
-__all__ = ["BRACKET_MARGIN", "LONGEST_STEP", "SECANT_STEP", "STRATEGY_CLASSES", "SearchOutcome", "Shorten", "Strategy",
+__all__ = ["LONGEST_STEP", "SECANT_STEP", "STRATEGY_CLASSES", "SearchOutcome", "Shorten", "Strategy",
            "TimeSearch", "next_time"]
