@@ -27,6 +27,9 @@ LONGEST_STEP = 0.25
 #: How far a secant step may shorten it (relative): the risk of the plans that local
 #: searches find is not smooth in T, so a long extrapolation tends to miss.
 SECANT_STEP = 0.05
+#: Inside a bracket, a cut within this fraction of the bracket's width above the miss
+#: gives way to halving the bracket.
+NEAR_MISS = 0.2
 
 
 @dataclass
@@ -78,7 +81,8 @@ class Shorten:
     the last two accepted plans' (T, log risk), at most :data:`SECANT_STEP` shorter (a
     re-optimised plan is safer than its cut, so cuts alone creep). A time that misses,
     re-optimised from the best plan, becomes the lower end; inside the bracket the next
-    time is halfway to it, or the cut when that is the smaller step. Every step
+    time is the cut, or halfway to the miss when the cut falls within
+    :data:`NEAR_MISS` of the bracket above it. Every step
     shortens the best plan by at least ``time_tol`` (a probe exactly ``time_tol``
     shorter where it would gain less): the search ends when the bracket is within
     ``time_tol`` (``ended`` 'bracketed', the minimum time found to that tolerance),
@@ -218,12 +222,11 @@ class Shorten:
             # earlier plan: the bracket holds once the best plan itself misses there
             nxt = probe
         else:
-            # inside a bracket: halfway to the miss, or the cut when it is the smaller
-            # step (a cut at or below the miss has already failed once)
+            # inside a bracket: the cut, unless it falls near the miss (where a cut has
+            # already failed once): then halfway
             width = T_hi - lo[0]
-            half = T_hi - 0.5 * width
-            if not half < cut < T_hi:
-                nxt, how = half, "halfway to the longest miss"
+            if not cut > lo[0] + NEAR_MISS * width:
+                nxt, how = T_hi - 0.5 * width, "halfway to the longest miss"
         if nxt >= probe:
             nxt, how = probe, f"a probe {100 * tol:g} % shorter (the bracket's tolerance)"
         return float(nxt), how
@@ -304,5 +307,5 @@ def next_time(risk, history, target):
 #: name -> strategy class (``PlanOptions.strategy``)
 STRATEGY_CLASSES = {"shorten": Shorten, "time_search": TimeSearch}
 
-__all__ = ["LONGEST_STEP", "SECANT_STEP", "STRATEGY_CLASSES", "SearchOutcome", "Shorten", "Strategy",
+__all__ = ["LONGEST_STEP", "NEAR_MISS", "SECANT_STEP", "STRATEGY_CLASSES", "SearchOutcome", "Shorten", "Strategy",
            "TimeSearch", "next_time"]
