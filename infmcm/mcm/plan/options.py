@@ -116,9 +116,10 @@ class PlanOptions:
     # ---------------------------------------------------------------- advanced
     strategy: str = _opt("shorten", "the minimum-time search: shorten (cut a plan where its "
                          "risk is met, re-optimise) or time_search (a root search on T)", "advanced")
-    max_iterations: int = _opt(6000, "the planning's budget: IPOPT iterations of all its fixed-time "
-                               "solves; no solve starts past it, and a search it stops is "
-                               "'feasible', not 'optimal'", "advanced")
+    max_iterations: int = _opt(6000, "the planning's budget: IPOPT iterations of all the fixed-time "
+                               "solves of one mission's planning (each stage of a continuation its "
+                               "own); no solve starts past it, and a search it stops is 'feasible', "
+                               "not 'optimal'", "advanced")
     max_steps: int | None = _opt(None, "fixed-time solves per pass at most (none: until the time "
                                  "search brackets the minimum or the budget runs out)", "advanced",
                                  flag=_none_or(int))
