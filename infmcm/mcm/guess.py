@@ -71,14 +71,22 @@ def spiral(vehicles, width, mission_time_s, length_unit_m, n=400, turn=1, phase_
         s0 = (width / 2) ** 2 / (2 * b)
         theta = np.sqrt(2 * (s0 + V * t) / b) - math.sqrt(2 * s0 / b)
         psi = v.heading0 + phase_rad + turn * theta  # the defaults add 0.0 and multiply by 1: exact
-        r = np.gradient(psi, t)
-        u = (v.T * np.gradient(r, t) + r) / v.K
-        u = np.clip(u, -0.9 * v.rudder_max, 0.9 * v.rudder_max)
-        dt = np.diff(t)
-        x = v.x0 + np.concatenate(([0.0], np.cumsum(V * 0.5 * (np.cos(psi[1:]) + np.cos(psi[:-1])) * dt)))
-        y = v.y0 + np.concatenate(([0.0], np.cumsum(V * 0.5 * (np.sin(psi[1:]) + np.sin(psi[:-1])) * dt)))
-        states.append({"x": x, "y": y, "psi": psi, "r": r, "u": u})
+        states.append(states_from_headings(v, t, psi, V))
     return Track(t, states, tf)
 
 
-__all__ = ["CONTINUATION_MARGIN", "START_MARGIN", "spiral", "sweep_width"]
+def states_from_headings(v, t, psi, V) -> dict:
+    """A starting track's states for vehicle ``v`` flying headings ``psi`` at times
+    ``t`` at speed ``V``: the turn rate their derivative, the rudder the one Nomoto
+    steering needs for it (within 0.9 x the rudder bound), the positions the trapezoid
+    on the headings from the vehicle's start."""
+    r = np.gradient(psi, t)
+    u = (v.T * np.gradient(r, t) + r) / v.K
+    u = np.clip(u, -0.9 * v.rudder_max, 0.9 * v.rudder_max)
+    dt = np.diff(t)
+    x = v.x0 + np.concatenate(([0.0], np.cumsum(V * 0.5 * (np.cos(psi[1:]) + np.cos(psi[:-1])) * dt)))
+    y = v.y0 + np.concatenate(([0.0], np.cumsum(V * 0.5 * (np.sin(psi[1:]) + np.sin(psi[:-1])) * dt)))
+    return {"x": x, "y": y, "psi": psi, "r": r, "u": u}
+
+
+__all__ = ["CONTINUATION_MARGIN", "START_MARGIN", "spiral", "states_from_headings", "sweep_width"]

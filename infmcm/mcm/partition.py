@@ -43,6 +43,7 @@ from scipy.optimize import brentq, linear_sum_assignment
 from ..errors import ModelError
 from . import dubins
 from .lawnmower import lanes, turn_rate, vehicle_path
+from .guess import states_from_headings
 from .track import Track
 
 #: ``PlanOptions.start`` values: 'spiral' (the interleaved spiral of
@@ -246,13 +247,7 @@ def split_track(mission, mission_time_s: float, n: int = 400) -> Track:
         V = v.speed(unit)
         pieces = part_path(v, part, V * tf, unit, W)
         psi = dubins.poses((v.x0, v.y0, v.heading0), pieces, V * t)[2]
-        r = np.gradient(psi, t)
-        u = (v.T * np.gradient(r, t) + r) / v.K
-        u = np.clip(u, -0.9 * v.rudder_max, 0.9 * v.rudder_max)
-        dt = np.diff(t)
-        x = v.x0 + np.concatenate(([0.0], np.cumsum(V * 0.5 * (np.cos(psi[1:]) + np.cos(psi[:-1])) * dt)))
-        y = v.y0 + np.concatenate(([0.0], np.cumsum(V * 0.5 * (np.sin(psi[1:]) + np.sin(psi[:-1])) * dt)))
-        states.append({"x": x, "y": y, "psi": psi, "r": r, "u": u})
+        states.append(states_from_headings(v, t, psi, V))
     return Track(t, states, tf)
 
 
