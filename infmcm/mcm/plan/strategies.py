@@ -67,6 +67,19 @@ def _stop_before_solve(ctx, step):
     return None
 
 
+def _search_step(ctx, step, tf, guess, warm, label, stop=None):
+    """The next step of a search after ``step`` solves: (why the search ends or None,
+    the step's (T, model, results, in-sample risk) or None). No solve starts past the
+    budget, ``max_steps`` or a halt; otherwise the fixed-time solve at ``tf`` within the
+    mission's tf_bounds, which ends the search ('halted') when a halt cut it short."""
+    ended = _stop_before_solve(ctx, step)
+    if ended:
+        return ended, None
+    tf = float(np.clip(tf, *ctx.mission.tf_bounds))
+    model, res, R = ctx.solve_at(tf, guess, warm, label, stop=stop)
+    return ("halted" if ctx.halted() else None), (tf, model, res, R)
+
+
 class Shorten:
     """A bracketing search on the mission time T, each step a fixed-time solve
     (min risk at T) started from the best plan so far cut at T.
@@ -126,17 +139,14 @@ class Shorten:
         lo = None
         ended, step, how = None, 0, None
         while True:
-            ended = _stop_before_solve(ctx, step)
-            if ended:
-                break
-            step += 1
-            tf = float(np.clip(tf, *mission.tf_bounds))
             stop = abandon_rule(o.abandon, asked) if (o.abandon is not None and from_cut) else None
-            label = f"shorten step {step}" + (f" ({how})" if how else "")
-            model, res, R = ctx.solve_at(tf, guess, start, label, stop=stop)
-            if ctx.halted():
-                ended = "halted"
-                break  # the solve was cut short: its point is no plan
+            label = f"shorten step {step + 1}" + (f" ({how})" if how else "")
+            ended, got = _search_step(ctx, step, tf, guess, start, label, stop)
+            if got is not None:
+                step += 1
+                tf, model, res, R = got
+            if ended:
+                break  # a halted solve's point is no plan
             if log and stop is not None and "stop rule" in str(getattr(res, "message", "")):
                 log(f"  shorten: {res.message}")
             start = None
@@ -254,16 +264,14 @@ class TimeSearch:
         target = mission.risk * (1.0 - o.risk_band / 2)
         chosen, met, first, step, ended = None, False, True, 0, None
         while True:
-            ended = _stop_before_solve(ctx, step)
-            if ended:
-                break
-            step += 1
-            tf = float(np.clip(tf, *mission.tf_bounds))
-            model, res, R = ctx.solve_at(tf, None, ws if first else None, f"time search step {step}")
+            ended, got = _search_step(ctx, step, tf, None, ws if first else None,
+                                      f"time search step {step + 1}")
+            if got is not None:
+                step += 1
+                tf, model, res, R = got
             first = False
-            if ctx.halted():
-                ended = "halted"
-                break  # the solve was cut short: its point is no plan
+            if ended:
+                break  # a halted solve's point is no plan
             if res.success and R <= mission.risk and (chosen is None or tf < chosen[2]):
                 chosen = (model, res, tf)
             if res.success and (1.0 - o.risk_band) * mission.risk <= R <= mission.risk:
