@@ -226,6 +226,8 @@ def outcome_record(scenario_path, outcome, options) -> dict:
                                  map(_num, rd[:4])), iterations=int(rd[4]), n_samples=int(rd[5]),
                              n_time=int(rd[6]))
                         for rd in r.rounds],
+        "reseat_passes": [dict(zip(("mission_time_s", "validated_upper", "least_share"), map(_num, rs[:3])),
+                               iterations=int(rs[3]), kept=bool(rs[4])) for rs in r.reseats],
         "validation_n_samples": val.n_samples if val else None,
         "validation_n_time": val.n_time if val else None,
         "mission_time_s": _num(r.mission_time_s),

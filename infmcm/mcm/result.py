@@ -39,8 +39,10 @@ class MissionResult:
     iterations; ``converged`` whether the last pass's time search reached the risk;
     ``plans`` (mission time s, track) of the accepted plans of the pass; ``rounds`` one
     (asked in-sample risk, mission time s, in-sample risk, validated upper bound,
-    iterations, samples, time points) per pass; ``samples`` the sample rule of the pass
-    kept; ``planned_on`` the mission the pass optimised (a meeting round's copy with a
+    iterations, samples, time points) per pass (the first and the meeting rounds);
+    ``reseats`` one (mission time s, validated upper bound, least share of the
+    detections, iterations, kept) per re-seated pass (:mod:`infmcm.mcm.plan.reseat`);
+    ``samples`` the sample rule of the pass kept; ``planned_on`` the mission the pass optimised (a meeting round's copy with a
     lower target or a larger area), ``mission`` the one asked; ``stopped`` None, or why
     the search was ended early ('interrupted', 'time_limit': the plan is the best
     accepted before that).
@@ -67,6 +69,7 @@ class MissionResult:
     converged: bool = False
     plans: list = field(default_factory=list)
     rounds: list = field(default_factory=list)
+    reseats: list = field(default_factory=list)
     samples: object = None  #: the SampleRule of the kept pass
     planned_on: object = None  #: the SearchMission the kept pass optimised
     risk_met: bool | None = None

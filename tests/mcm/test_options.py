@@ -10,7 +10,7 @@ import pytest
 
 from infmcm.errors import ModelError
 from infmcm.mcm import Case, PlanOptions, SearchMission
-from infmcm.mcm.plan.options import (IPOPT_OPTIONS, add_arguments, fields_by_group,
+from infmcm.mcm.plan.options import (IPOPT_OPTIONS, WARM_IPOPT_OPTIONS, add_arguments, fields_by_group,
                                      from_arguments)
 from infmcm.sampling import Halton, Lattice, Sobol
 
@@ -31,6 +31,7 @@ BAD = {
     "risk_band": [0, 1, -0.1, 1.5, NAN, None, "0.03"],
     "time_tol": [0, 1, -0.01, NAN, None],
     "fair_share": [-0.1, 1.5, NAN, None, "0.5"],
+    "reseat": [1, 0, "yes", None],
     "start_time_s": [0, -10.0, INF, NAN, "100"],
     "retarget": [0, 1.5, -0.5, NAN, "0.5"],
     "abandon": [(0, 3.0), (40, 1.0), (40, 0.5), (40.5, 3.0), (True, 3.0), 3.0, ("a", "b"), (40,),
@@ -75,10 +76,12 @@ def test_defaults():
             o.start_time_s, o.retarget, o.abandon) == ("shorten", 6000, None, 0.03, 0.01, 0.5, None, 0.5,
                                                        (40, 3.0))
     assert (o.meet_rounds, o.relax_step, o.meet_max_samples, o.validation_factor) == (3, 0.05, None, (20, 5))
-    assert dict(o.ipopt) == {} and dict(o.warm_ipopt) == {}
+    assert dict(o.ipopt) == {} and dict(o.warm_ipopt) == {"mu_strategy": "monotone", "mu_init": 1e-4}
+    assert dict(o.warm_ipopt) == dict(WARM_IPOPT_OPTIONS)
     assert (o.blas_threads, o.solve_time_limit) == (1, None)
     assert dict(IPOPT_OPTIONS) == {"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6}
     assert o.ipopt_options() == dict(IPOPT_OPTIONS)
+    assert o.ipopt_options(from_cut=True) == {**IPOPT_OPTIONS, **WARM_IPOPT_OPTIONS}
     # the user-facing options first, then the advanced ones
     user, advanced = fields_by_group()
     assert [f.name for f in user] == ["n_samples", "seed", "rule", "n_elements", "element_s",
@@ -100,7 +103,7 @@ def test_options_are_frozen_and_keep_no_reference_to_given_dicts():
     # over both for a solve from a plan
     w = PlanOptions(ipopt={"max_iter": 50, "print_level": 0}, warm_ipopt={"max_iter": 9})
     assert w.ipopt_options() == {**IPOPT_OPTIONS, "max_iter": 50, "print_level": 0}
-    assert w.ipopt_options(from_plan=True) == {**IPOPT_OPTIONS, "max_iter": 9, "print_level": 0}
+    assert w.ipopt_options(from_cut=True) == {**IPOPT_OPTIONS, "max_iter": 9, "print_level": 0}
 
 
 def test_pairs_are_kept_as_tuples_of_their_types():
@@ -190,6 +193,7 @@ FLAGS = {
     "risk_band": (["--risk-band", "0.05"], 0.05),
     "time_tol": (["--time-tol", "0.02"], 0.02),
     "fair_share": (["--fair-share", "0.25"], 0.25),
+    "reseat": (["--no-reseat"], False),
     "start_time_s": (["--start-time-s", "1500"], 1500.0),
     "retarget": (["--retarget", "0.7"], 0.7),
     "abandon": (["--abandon", "60,2.5"], (60, 2.5)),

@@ -452,8 +452,8 @@ def test_a_missed_cut_of_an_earlier_plan_is_cut_half_as_far(monkeypatch):
     calls = []
     real = PassContext.solve_at
 
-    def missing_first(self, tf, guess, warm, label, stop=None):
-        model, res, R = real(self, tf, guess, warm, label, stop=stop)
+    def missing_first(self, tf, guess, warm, label, stop=None, from_cut=False):
+        model, res, R = real(self, tf, guess, warm, label, stop=stop, from_cut=from_cut)
         calls.append((tf, guess))
         return model, res, (0.9 if len(calls) == 1 else R)
 
@@ -490,11 +490,11 @@ def test_abandon_reaches_the_cut_re_optimisations_only(monkeypatch):
     seen = []
     real = PassContext.solve_at
 
-    def recording(self, tf, guess, warm, label, stop=None):
+    def recording(self, tf, guess, warm, label, stop=None, from_cut=False):
         seen.append((guess is not None, stop))
         if stop is not None:
             stop = lambda it, obj, inf: "made to stop" if it >= 2 else None  # noqa: E731
-        return real(self, tf, guess, warm, label, stop=stop)
+        return real(self, tf, guess, warm, label, stop=stop, from_cut=from_cut)
 
     monkeypatch.setattr(PassContext, "solve_at", recording)
     mission = small_mission()

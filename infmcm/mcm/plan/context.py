@@ -56,10 +56,11 @@ class PassContext:
             return Collocation(nfe=self.n_elements, ncp=2)
         return default_grid(tf, self.element_s)
 
-    def solve_at(self, tf, guess, warm, label, stop=None):
+    def solve_at(self, tf, guess, warm, label, stop=None, from_cut=False):
         """Minimise the risk at mission time ``tf`` from ``guess`` (a Track, or without
         one the start ``options.start`` names laid for ``tf``) or the ``warm`` solver
-        results; record and log it. IPOPT
+        results (``from_cut``: ``guess`` is an accepted plan cut at ``tf``, solved with
+        ``options.warm_ipopt`` added); record and log it. IPOPT
         stops within an iteration when the halt fires, else at ``stop``'s word.
         Returns (model, results, in-sample risk)."""
         o = self.options
@@ -73,7 +74,7 @@ class PassContext:
                                                    phase_rad=o.spiral_phase_rad, start=kind)
         model = self.mission.build("min_risk", mission_time_s=tf, guess=start)
         kw = dict(time=self.grid(tf), samples=self.samples,
-                  options=o.ipopt_options(from_plan=guess is not None), progress=self.progress,
+                  options=o.ipopt_options(from_cut=from_cut), progress=self.progress,
                   time_limit=o.solve_time_limit, check=False, measure_form=o.measure_form,
                   blas_threads=o.blas_threads, stop=self.halt.stop_rule(stop))
         res = model.solve(warm_start=warm, **kw)

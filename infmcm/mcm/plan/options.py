@@ -23,6 +23,10 @@ from .strategies import STRATEGY_CLASSES
 
 #: IPOPT options of every fixed-time solve (``PlanOptions.ipopt`` adds to them).
 IPOPT_OPTIONS = types.MappingProxyType({"max_iter": 1500, "mu_strategy": "adaptive", "tol": 1e-6})
+#: IPOPT options added for a solve from an accepted plan cut at its mission time
+#: (``PlanOptions.warm_ipopt``): the start is close to a solution, so a small, monotone
+#: barrier parameter keeps IPOPT near it (``docs/decisions.md``).
+WARM_IPOPT_OPTIONS = types.MappingProxyType({"mu_strategy": "monotone", "mu_init": 1e-4})
 #: The fewest finite elements of the default time grid, whatever the mission time.
 MIN_ELEMENTS = 40
 #: Strategies of the minimum-time search: the names of
@@ -130,6 +134,9 @@ class PlanOptions:
                            "fraction of the first", "advanced")
     fair_share: float = _opt(0.5, "a plan is 'optimal' only if every vehicle finds at least this "
                              "fraction of an equal share (1 / vehicles) of the detections", "advanced")
+    reseat: bool = _opt(True, "when the plan leaves a vehicle under its fair share, plan again "
+                        "from it with that vehicle flying the busiest vehicle's track from its own "
+                        "start, and keep that plan when it is better", "advanced")
     start_time_s: float | None = _opt(None, "the first solve's mission time, seconds (none: "
                                       "0.95 x the flat-floor sweep-width time)", "advanced",
                                       flag=_none_or(float))
@@ -150,8 +157,10 @@ class PlanOptions:
                                     flag=_pair(int, int))
     ipopt: dict = _opt({}, "IPOPT options added to those of every fixed-time solve "
                        "(key=value,key=value)", "advanced", flag=_ipopt_dict)
-    warm_ipopt: dict = _opt({}, "IPOPT options added for the solves that start from a plan "
-                            "(key=value,...)", "advanced", flag=_ipopt_dict)
+    warm_ipopt: dict = _opt(dict(WARM_IPOPT_OPTIONS), "IPOPT options added for the solves that "
+                            "start from an accepted plan cut at their mission time, in place of "
+                            "the default mu_strategy=monotone,mu_init=1e-4 (key=value,...)",
+                            "advanced", flag=_ipopt_dict)
     measure_form: str = _opt("kernel", "how the risk measure is transcribed: "
                              + ", ".join(MEASURE_FORMS) + " (infmcm.solve.solve's measure_form)",
                              "advanced")
@@ -207,6 +216,8 @@ class PlanOptions:
         whole("max_iterations", 1)
         whole("max_steps", 1, allow_none=True)
         number("fair_share", lambda v: 0 <= v <= 1, "give a fraction of an equal share in [0, 1], e.g. 0.5")
+        if not isinstance(self.reseat, bool):
+            bad("reseat", "give True or False")
         number("risk_band", lambda v: 0 < v < 1, "give a fraction in (0, 1), e.g. 0.03")
         number("time_tol", lambda v: 0 < v < 1, "give a fraction in (0, 1), e.g. 0.01")
         number("start_time_s", lambda v: v > 0, "give seconds > 0, or None", allow_none=True)
@@ -262,10 +273,11 @@ class PlanOptions:
         """The optimisation's sample rule: ``rule`` with ``n_samples`` points and ``seed``."""
         return rule_named(self.rule, self.n_samples, seed=self.seed)
 
-    def ipopt_options(self, from_plan=False) -> dict:
-        """IPOPT's options for a fixed-time solve (``from_plan``: one started from a plan)."""
+    def ipopt_options(self, from_cut=False) -> dict:
+        """IPOPT's options for a fixed-time solve (``from_cut``: one started from an
+        accepted plan cut at its mission time)."""
         out = {**IPOPT_OPTIONS, **self.ipopt}
-        if from_plan:
+        if from_cut:
             out.update(self.warm_ipopt)
         return out
 

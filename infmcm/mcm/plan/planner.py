@@ -8,8 +8,11 @@
 2. while that validated upper bound misses the requested risk R, up to
    ``options.meet_rounds`` more passes, each set up by the meeting rule
    (:mod:`.meeting`) and started from the plans found so far;
-3. the result: the shortest validated pass that meets R, else the one closest to it,
-   with its verdict (:mod:`.status`): 'optimal', 'feasible' or 'not_met'.
+3. the result: the shortest validated pass that meets R, else the one closest to it;
+4. when it leaves a vehicle under its fair share of the detections, passes from it with
+   that vehicle re-seated on the busiest vehicle's track (:mod:`.reseat`,
+   ``options.reseat``), kept when better;
+5. its verdict (:mod:`.status`): 'optimal', 'feasible' or 'not_met'.
 
 The budget ``options.max_iterations`` counts the IPOPT iterations of every pass: no
 solve starts once it is spent.
@@ -34,6 +37,7 @@ from .context import PassContext, risk_of
 from .halt import Halt
 from .meeting import MEETING_RULES, RoundState
 from .options import PlanOptions
+from .reseat import least_share, reseat
 from .status import judge
 from .strategies import STRATEGY_CLASSES
 
@@ -101,17 +105,40 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
             out = rounds[0]
     if o.validate and out.validation is not None:
         out.risk_met = bool(out.validation.ci95[1] <= mission.risk)
+    out.fleet = _fleet(mission, out, o)
+    if o.reseat and out.fleet is not None and out.risk_met:
+
+        def run(warm):
+            nonlocal spent
+            k = len(rounds)
+            check = retarget_for(k)
+            nxt = run_pass(warm.planned_on, o, state, warm, (), check, progress, log, halt,
+                           o.max_iterations - spent)
+            spent += nxt.iterations_total
+            if nxt.results.success:
+                nxt.validation = _validation(mission, nxt, state.rule, o, k, check)
+            nxt.mission = mission
+            nxt.fleet = _fleet(mission, nxt, o)
+            return nxt
+
+        out, reseated = reseat(out, run, o, lambda: o.max_iterations - spent,
+                               lambda: halt.reason() is not None, log)
+        out.risk_met = bool(out.validation.ci95[1] <= mission.risk)
+    else:
+        reseated = []
     out.rounds = [(r.planned_on.risk, r.mission_time_s, r.risk_in_sample,
                    r.validation.ci95[1] if r.validation else float("nan"),
                    r.iterations_total, r.samples.n, len(r.track.times_s)) for r in rounds]
-    out.iterations_total = sum(r.iterations_total for r in rounds)
-    out.history = [h for r in rounds for h in r.history]
+    out.reseats = [(r.mission_time_s, r.validation.ci95[1] if r.validation else float("nan"),
+                    least_share(r) if r.fleet is not None else float("nan"), r.iterations_total, r is out)
+                   for r in reseated]
+    passes = rounds + reseated
+    out.iterations_total = sum(r.iterations_total for r in passes)
+    out.history = [h for r in passes for h in r.history]
     out.seconds["solve_total"] = _time.perf_counter() - t0
     out.stopped = halt.reason()
     if out.stopped and log:
         log(f"  planner: {out.stopped.replace('_', ' ')}; kept the plan at T = {out.mission_time_s:.2f} s")
-    if o.validate and out.results.success and len(mission.vehicles) > 1:
-        out.fleet = fleet_report(mission, out.track, n_samples=FLEET_SAMPLES)
     out.status, out.status_reason = judge(out, o)
     if log:
         log(f"  planner: {out.status}: {out.status_reason}")
@@ -140,6 +167,13 @@ def run_pass(mission, options, state, warm_start, plans, retarget, progress, log
                          converged=bool(got.met) and res.success, plans=list(got.found),
                          samples=state.rule, planned_on=mission, bracket_s=tuple(got.bracket),
                          search_ended=got.ended)
+
+
+def _fleet(mission, result, options):
+    """The fleet report of a validated, successful plan of several vehicles, else None."""
+    if options.validate and result.results.success and len(mission.vehicles) > 1:
+        return fleet_report(mission, result.track, n_samples=FLEET_SAMPLES)
+    return None
 
 
 def _validation(mission, result, rule, options, k, check):

@@ -67,16 +67,17 @@ def _stop_before_solve(ctx, step):
     return None
 
 
-def _search_step(ctx, step, tf, guess, warm, label, stop=None):
+def _search_step(ctx, step, tf, guess, warm, label, stop=None, from_cut=False):
     """The next step of a search after ``step`` solves: (why the search ends or None,
     the step's (T, model, results, in-sample risk) or None). No solve starts past the
     budget, ``max_steps`` or a halt; otherwise the fixed-time solve at ``tf`` within the
-    mission's tf_bounds, which ends the search ('halted') when a halt cut it short."""
+    mission's tf_bounds (``from_cut``: ``guess`` is an accepted plan cut at ``tf``), which
+    ends the search ('halted') when a halt cut it short."""
     ended = _stop_before_solve(ctx, step)
     if ended:
         return ended, None
     tf = float(np.clip(tf, *ctx.mission.tf_bounds))
-    model, res, R = ctx.solve_at(tf, guess, warm, label, stop=stop)
+    model, res, R = ctx.solve_at(tf, guess, warm, label, stop=stop, from_cut=from_cut)
     return ("halted" if ctx.halted() else None), (tf, model, res, R)
 
 
@@ -141,7 +142,7 @@ class Shorten:
         while True:
             stop = abandon_rule(o.abandon, asked) if (o.abandon is not None and from_cut) else None
             label = f"shorten step {step + 1}" + (f" ({how})" if how else "")
-            ended, got = _search_step(ctx, step, tf, guess, start, label, stop)
+            ended, got = _search_step(ctx, step, tf, guess, start, label, stop, from_cut)
             if got is not None:
                 step += 1
                 tf, model, res, R = got
