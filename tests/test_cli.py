@@ -337,7 +337,7 @@ def test_the_planner_flags_are_the_plan_options_fields():
                                               "risk", "starts", "scheduler", "workers", "task_time_limit"}
     assert dests == {f.name for f in dataclasses.fields(PlanOptions)}
     for f in dataclasses.fields(PlanOptions):
-        flag = ("--no-" if f.name in ("validate", "reseat") else "--") + f.name.replace("_", "-")
+        flag = ("--no-" if f.name == "validate" else "--") + f.name.replace("_", "-")
         assert flag in run._option_string_actions, flag
     assert not hasattr(infmcm.cli, "STRATEGIES")
 
@@ -595,7 +595,7 @@ FLAG_VALUES = {
     "risk_band": (["--risk-band", "0.05"], 0.05),
     "time_tol": (["--time-tol", "0.02"], 0.02),
     "fair_share": (["--fair-share", "0.25"], 0.25),
-    "reseat": (["--no-reseat"], False),
+    "reseat": (["--reseat", "0.5"], 0.5),
     "start_time_s": (["--start-time-s", "1500"], 1500.0),
     "retarget": (["--retarget", "none"], None),
     "abandon": (["--abandon", "60,2.5"], (60, 2.5)),

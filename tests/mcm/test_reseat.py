@@ -105,7 +105,7 @@ class _Runs:
         return self.plans.pop(0)
 
 
-def _reseat(kept, runs, budget=6000, options=PlanOptions()):
+def _reseat(kept, runs, budget=6000, options=PlanOptions(reseat=0.5)):
     return reseat(kept, runs, options, lambda: budget - runs.spent, lambda: False)
 
 
@@ -135,26 +135,27 @@ def test_reseat_runs_nothing_without_an_idle_vehicle_or_a_budget():
 
 
 def test_reseat_is_an_option():
-    assert PlanOptions().reseat is True
-    with pytest.raises(ModelError, match="reseat"):
-        PlanOptions(reseat="yes")
+    assert PlanOptions().reseat == 0.75 and PlanOptions(reseat=None).reseat is None
+    for bad in ("yes", 0.0, 1.5, True):
+        with pytest.raises(ModelError, match="reseat"):
+            PlanOptions(reseat=bad)
 
 
 def test_the_planner_reseats_an_idle_vehicle_and_counts_the_pass():
-    """Two vehicles side by side outside a small box, a fair share of a whole equal share
+    """Two vehicles side by side outside a small box, re-seated under a whole equal share
     (so that the smaller share always counts as idle): the planner runs a re-seated pass
     after its search, counts its iterations, and keeps it only with a larger least share;
-    without ``reseat`` it runs none."""
+    with ``reseat=None`` it runs none."""
     from infmcm.mcm import BoxArea, ForwardLookingSonar, SearchMission, SeaFloor
 
     mission = SearchMission(area=BoxArea((10.0, 10.0), (20.0, 20.0)),
                             vehicles=[NomotoVehicle(x0=8.0, y0=12.0, turn_rate_max_deg_s=3.0),
                                       NomotoVehicle(x0=8.0, y0=18.0, turn_rate_max_deg_s=3.0)],
                             sensor=ForwardLookingSonar(), seafloor=SeaFloor.flat(), risk=0.3)
-    opts = PlanOptions(n_elements=8, n_samples=32, meet=None, ipopt={"max_iter": 400}, fair_share=1.0,
+    opts = PlanOptions(n_elements=8, n_samples=32, meet=None, ipopt={"max_iter": 400}, reseat=1.0,
                        validation_factor=(8, 2))
     before_log, after_log = [], []
-    before = mission.solve(opts.replace(reseat=False), progress=False, log=before_log.append)
+    before = mission.solve(opts.replace(reseat=None), progress=False, log=before_log.append)
     after = mission.solve(opts, progress=False, log=after_log.append)
     assert not any("reseat" in line for line in before_log) and len(before.rounds) == 1
     assert any("reseat: vehicle(s)" in line for line in after_log)

@@ -134,9 +134,11 @@ class PlanOptions:
                            "fraction of the first", "advanced")
     fair_share: float = _opt(0.5, "a plan is 'optimal' only if every vehicle finds at least this "
                              "fraction of an equal share (1 / vehicles) of the detections", "advanced")
-    reseat: bool = _opt(True, "when the plan leaves a vehicle under its fair share, plan again "
-                        "from it with that vehicle flying the busiest vehicle's track from its own "
-                        "start, and keep that plan when it is better", "advanced")
+    reseat: float | None = _opt(0.75, "when the plan leaves a vehicle under this fraction of an "
+                                "equal share of the detections, plan again from it with that "
+                                "vehicle flying the busiest vehicle's track from its own start, and "
+                                "keep that plan when it is better; none: never", "advanced",
+                                flag=_none_or(float))
     start_time_s: float | None = _opt(None, "the first solve's mission time, seconds (none: "
                                       "0.95 x the flat-floor sweep-width time)", "advanced",
                                       flag=_none_or(float))
@@ -216,8 +218,8 @@ class PlanOptions:
         whole("max_iterations", 1)
         whole("max_steps", 1, allow_none=True)
         number("fair_share", lambda v: 0 <= v <= 1, "give a fraction of an equal share in [0, 1], e.g. 0.5")
-        if not isinstance(self.reseat, bool):
-            bad("reseat", "give True or False")
+        number("reseat", lambda v: 0 < v <= 1, "give a fraction of an equal share in (0, 1], e.g. "
+               "0.75, or None", allow_none=True)
         number("risk_band", lambda v: 0 < v < 1, "give a fraction in (0, 1), e.g. 0.03")
         number("time_tol", lambda v: 0 < v < 1, "give a fraction in (0, 1), e.g. 0.01")
         number("start_time_s", lambda v: v > 0, "give seconds > 0, or None", allow_none=True)

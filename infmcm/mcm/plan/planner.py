@@ -106,7 +106,7 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
     if o.validate and out.validation is not None:
         out.risk_met = bool(out.validation.ci95[1] <= mission.risk)
     out.fleet = _fleet(mission, out, o)
-    if o.reseat and out.fleet is not None and out.risk_met:
+    if o.reseat is not None and out.fleet is not None and out.risk_met:
 
         def run(warm):
             nonlocal spent

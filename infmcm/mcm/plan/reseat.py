@@ -85,7 +85,7 @@ def reseat(kept, run, options, budget_left, halted, log=None):
     (the plan, the re-seated passes run)."""
     mission = kept.mission
     n = len(mission.vehicles)
-    least = options.fair_share / n
+    least = options.reseat / n
     tried = []
     for _ in range(n - 1):
         if kept.fleet is None or halted() or budget_left() <= 0:
