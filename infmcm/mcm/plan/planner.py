@@ -26,6 +26,7 @@ and ``MissionResult.stopped`` says why.
 
 from __future__ import annotations
 
+import itertools
 import time as _time
 
 from ...errors import ModelError
@@ -107,10 +108,11 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
         out.risk_met = bool(out.validation.ci95[1] <= mission.risk)
     out.fleet = _fleet(mission, out, o)
     if o.reseat is not None and out.fleet is not None and out.risk_met:
+        seeds = itertools.count(len(rounds))  # each re-seated pass validates on seeds of its own
 
         def run(warm):
             nonlocal spent
-            k = len(rounds)
+            k = next(seeds)
             check = retarget_for(k)
             nxt = run_pass(warm.planned_on, o, state, warm, (), check, progress, log, halt,
                            o.max_iterations - spent)
