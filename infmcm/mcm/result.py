@@ -42,8 +42,9 @@ class MissionResult:
     iterations, samples, time points) per pass (the first and the meeting rounds);
     ``reseats`` one (mission time s, validated upper bound, least share of the
     detections, iterations, kept) per re-seated pass (:mod:`infmcm.mcm.plan.reseat`);
-    ``samples`` the sample rule of the pass kept; ``planned_on`` the mission the pass optimised (a meeting round's copy with a
-    lower target or a larger area), ``mission`` the one asked; ``stopped`` None, or why
+    ``samples`` the sample rule of the pass kept; ``planned_on`` the mission the pass
+    optimised (a meeting round's copy with a lower target or a larger area), ``mission``
+    the one asked; ``stopped`` None, or why
     the search was ended early ('interrupted', 'time_limit': the plan is the best
     accepted before that).
 

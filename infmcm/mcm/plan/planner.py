@@ -9,9 +9,9 @@
    ``options.meet_rounds`` more passes, each set up by the meeting rule
    (:mod:`.meeting`) and started from the plans found so far;
 3. the result: the shortest validated pass that meets R, else the one closest to it;
-4. when it leaves a vehicle under its fair share of the detections, passes from it with
-   that vehicle re-seated on the busiest vehicle's track (:mod:`.reseat`,
-   ``options.reseat``), kept when better;
+4. when it leaves a vehicle under ``options.reseat`` x an equal share of the
+   detections, passes from it with that vehicle re-seated on the busiest vehicle's
+   track (:mod:`.reseat`), each kept when better;
 5. its verdict (:mod:`.status`): 'optimal', 'feasible' or 'not_met'.
 
 The budget ``options.max_iterations`` counts the IPOPT iterations of every pass: no
@@ -65,6 +65,20 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
 
     check = retarget_for(0)
     spent = 0  # IPOPT iterations of the passes so far (PlanOptions.max_iterations)
+
+    def later_pass(sub, warm, earlier, k):
+        """Pass ``k`` after the first (a meeting round or a re-seated pass) on ``sub`` from
+        ``warm`` and the ``earlier`` plans, within the budget left, validated on the
+        mission asked on seeds of its own."""
+        nonlocal spent
+        check = retarget_for(k)
+        nxt = run_pass(sub, o, state, warm, earlier, check, progress, log, halt, o.max_iterations - spent)
+        spent += nxt.iterations_total
+        if nxt.results.success:
+            nxt.validation = _validation(mission, nxt, state.rule, o, k, check)
+        nxt.mission = mission
+        return nxt
+
     out = run_pass(mission, o, state, warm_start, (), check, progress, log, halt, o.max_iterations)
     spent += out.iterations_total
     if o.validate:
@@ -87,13 +101,7 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
             if log:
                 log(f"  meet ({o.meet}) round {k + 1}: validated upper bound "
                     f"{last.validation.ci95[1]:.4f} > {mission.risk:.4f}; {what}")
-            check = retarget_for(k)
-            nxt = run_pass(sub, o, state, warm, plans, check, progress, log, halt,
-                           o.max_iterations - spent)
-            spent += nxt.iterations_total
-            if nxt.results.success:
-                nxt.validation = _validation(mission, nxt, state.rule, o, k, check)
-            nxt.mission = mission
+            nxt = later_pass(sub, warm, plans, k)
             plans += nxt.plans
             rounds.append(nxt)
         good = [r for r in rounds if r.results.success and r.converged and r.validation is not None]
@@ -107,27 +115,18 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
     if o.validate and out.validation is not None:
         out.risk_met = bool(out.validation.ci95[1] <= mission.risk)
     out.fleet = _fleet(mission, out, o)
+    reseated = []
     if o.reseat is not None and out.fleet is not None and out.risk_met:
-        seeds = itertools.count(len(rounds))  # each re-seated pass validates on seeds of its own
+        seeds = itertools.count(len(rounds))  # the passes' numbers go on after the rounds'
 
         def run(warm):
-            nonlocal spent
-            k = next(seeds)
-            check = retarget_for(k)
-            nxt = run_pass(warm.planned_on, o, state, warm, (), check, progress, log, halt,
-                           o.max_iterations - spent)
-            spent += nxt.iterations_total
-            if nxt.results.success:
-                nxt.validation = _validation(mission, nxt, state.rule, o, k, check)
-            nxt.mission = mission
+            nxt = later_pass(warm.planned_on, warm, (), next(seeds))
             nxt.fleet = _fleet(mission, nxt, o)
             return nxt
 
         out, reseated = reseat(out, run, o, lambda: o.max_iterations - spent,
                                lambda: halt.reason() is not None, log)
         out.risk_met = bool(out.validation.ci95[1] <= mission.risk)
-    else:
-        reseated = []
     out.rounds = [(r.planned_on.risk, r.mission_time_s, r.risk_in_sample,
                    r.validation.ci95[1] if r.validation else float("nan"),
                    r.iterations_total, r.samples.n, len(r.track.times_s)) for r in rounds]

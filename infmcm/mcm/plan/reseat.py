@@ -1,6 +1,6 @@
-"""Re-seating an idle vehicle: a plan in which a vehicle finds less than its fair share
-of the detections is planned once more with that vehicle flying the busiest vehicle's
-manoeuvres from its own start.
+"""Re-seating an idle vehicle: a plan in which a vehicle finds less than
+``PlanOptions.reseat`` x an equal share of the detections is planned once more with that
+vehicle flying the busiest vehicle's manoeuvres from its own start.
 
 The fixed-time solves are local searches. Once the other vehicles cover what an idle
 vehicle would have covered, its own exposure no longer lowers the risk and nothing
@@ -17,8 +17,8 @@ The re-planned pass starts from the kept plan with the idle vehicles re-seated, 
 kept plan's mission time, and searches the time as every pass does. Its plan replaces
 the kept one when it meets the risk, is no longer than the kept plan by more than the
 time search's tolerance, and its least share is larger (:func:`better`); it is tried
-again while a vehicle is still under its share and the budget lasts, at most once a
-vehicle. ``PlanOptions.reseat`` turns it off.
+again while a vehicle is still under that share and the budget lasts, at most n - 1
+times for n vehicles. ``PlanOptions(reseat=None)`` turns it off.
 """
 
 from __future__ import annotations
