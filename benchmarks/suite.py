@@ -31,11 +31,13 @@ SUITE = os.path.join(ROOT, "scenarios", "suite.py")
 
 
 def options_of(flags):
-    """The PlanOptions that ``infmcm run`` reads from the planner ``flags``."""
-    from infmcm.cli import _parser
-    from infmcm.mcm.plan.options import from_arguments
+    """The PlanOptions that ``infmcm run`` reads from the planner ``flags`` (the same
+    flags, made from the options by ``add_arguments``)."""
+    from infmcm.mcm.plan.options import add_arguments, from_arguments
 
-    return from_arguments(_parser().parse_args(["run", SUITE, *flags]))
+    parser = argparse.ArgumentParser(prog="suite.py --flags")
+    add_arguments(parser)
+    return from_arguments(parser.parse_args(flags))
 
 
 def _value(row, name):

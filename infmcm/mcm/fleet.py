@@ -33,7 +33,14 @@ class FleetReport:
     n_time: int
 
     def smallest_share(self) -> float:
-        return float(min(self.detection_share))
+        """The least vehicle share (a NaN share counts as 0)."""
+        return float(min(s if np.isfinite(s) else 0.0 for s in self.detection_share))
+
+    def under(self, fraction) -> list:
+        """The vehicles (indices) finding less than ``fraction`` x an equal share (1 / n)
+        of the detections; a NaN share counts as under."""
+        least = fraction / len(self.detection_share)
+        return [k for k, s in enumerate(self.detection_share) if not s >= least]
 
 
 def fleet_report(mission, track, n_samples=4096, n_time=None, seed=20_011) -> FleetReport:

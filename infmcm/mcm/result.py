@@ -44,9 +44,8 @@ class MissionResult:
     detections, iterations, kept) per re-seated pass (:mod:`infmcm.mcm.plan.reseat`);
     ``samples`` the sample rule of the pass kept; ``planned_on`` the mission the pass
     optimised (a meeting round's copy with a lower target or a larger area), ``mission``
-    the one asked; ``stopped`` None, or why
-    the search was ended early ('interrupted', 'time_limit': the plan is the best
-    accepted before that).
+    the one asked; ``stopped`` None, or why the search was ended early ('interrupted',
+    'time_limit': the plan is the best accepted before that).
 
     The verdict (:mod:`infmcm.mcm.plan.status`): ``status`` 'optimal' (the time search
     converged: its ``bracket_s`` (longest mission time found to miss the risk, shortest

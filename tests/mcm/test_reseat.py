@@ -12,7 +12,7 @@ import pytest
 from infmcm.errors import ModelError
 from infmcm.mcm import NomotoVehicle, PlanOptions
 from infmcm.mcm.fleet import FleetReport
-from infmcm.mcm.plan.reseat import better, idle_vehicles, reseat, reseated_track
+from infmcm.mcm.plan.reseat import better, reseat, reseated_track
 from infmcm.mcm.track import Track
 
 
@@ -29,15 +29,20 @@ def _mission(heading1=0.0):
                                                NomotoVehicle(x0=-1.0, y0=5.0, heading0=heading1)])
 
 
-def test_idle_vehicles_are_those_under_the_least_share():
-    assert idle_vehicles((0.5, 0.1, 0.4), 0.5 / 3) == [1]
-    assert idle_vehicles((0.5, float("nan")), 0.25) == [1]
-    assert idle_vehicles((0.5, 0.5), 0.25) == []
+def test_idle_vehicles_are_those_under_the_fraction_of_an_equal_share():
+    def report(shares):
+        return FleetReport(tuple(shares), (0.0,) * len(shares), 64, 10)
+
+    assert report((0.5, 0.1, 0.4)).under(0.5) == [1]
+    assert report((0.5, float("nan"))).under(0.5) == [1]
+    assert report((0.5, float("nan"))).smallest_share() == 0.0
+    assert report((0.5, 0.5)).under(0.5) == [] and report((0.5, 0.5)).under(1.0) == []
+    assert report((0.55, 0.45)).under(1.0) == [1]
 
 
 def test_the_idle_vehicle_flies_the_busiest_track_moved_to_its_start():
     tr = _track()
-    got = reseated_track(_mission(), tr, (0.9, 0.1), 0.25)
+    got = reseated_track(_mission(), tr, (0.9, 0.1), [1])
     busy, moved = tr.states[0], got.states[1]
     np.testing.assert_allclose(moved["x"], busy["x"] - 2.0 - 1.0)
     np.testing.assert_allclose(moved["y"], busy["y"] - 3.0 + 5.0)
@@ -49,7 +54,7 @@ def test_the_idle_vehicle_flies_the_busiest_track_moved_to_its_start():
 
 def test_the_copy_is_turned_by_the_difference_of_the_initial_headings():
     tr = _track()
-    got = reseated_track(_mission(heading1=math.pi / 2), tr, (0.9, 0.1), 0.25).states[1]
+    got = reseated_track(_mission(heading1=math.pi / 2), tr, (0.9, 0.1), [1]).states[1]
     busy = tr.states[0]
     # a quarter turn anticlockwise about the start: (dx, dy) -> (-dy, dx)
     np.testing.assert_allclose(got["x"], -1.0 - (busy["y"] - 3.0), atol=1e-12)
@@ -61,7 +66,8 @@ def test_the_copy_is_turned_by_the_difference_of_the_initial_headings():
 
 
 def test_no_reseat_without_an_idle_vehicle():
-    assert reseated_track(_mission(), _track(), (0.5, 0.5), 0.25) is None
+    assert reseated_track(_mission(), _track(), (0.5, 0.5), []) is None
+    assert reseated_track(_mission(), _track(), (0.1, 0.9), [1]) is None  # the busiest is idle itself
 
 
 @dataclasses.dataclass

@@ -38,7 +38,7 @@ from .context import PassContext, risk_of
 from .halt import Halt
 from .meeting import MEETING_RULES, RoundState
 from .options import PlanOptions
-from .reseat import least_share, reseat
+from .reseat import reseat
 from .status import judge
 from .strategies import STRATEGY_CLASSES
 
@@ -131,7 +131,7 @@ def plan(mission, options: PlanOptions, warm_start=None, progress=True, log=None
                    r.validation.ci95[1] if r.validation else float("nan"),
                    r.iterations_total, r.samples.n, len(r.track.times_s)) for r in rounds]
     out.reseats = [(r.mission_time_s, r.validation.ci95[1] if r.validation else float("nan"),
-                    least_share(r) if r.fleet is not None else float("nan"), r.iterations_total, r is out)
+                    r.fleet.smallest_share() if r.fleet is not None else float("nan"), r.iterations_total, r is out)
                    for r in reseated]
     passes = rounds + reseated
     out.iterations_total = sum(r.iterations_total for r in passes)

@@ -31,16 +31,10 @@ import numpy as np
 from ..track import Track
 
 
-def idle_vehicles(shares, least) -> list:
-    """The indices of the vehicles whose share is under ``least`` (NaN counts as under)."""
-    return [k for k, s in enumerate(shares) if not s >= least]
-
-
-def reseated_track(mission, track, shares, least) -> Track | None:
-    """``track`` with every vehicle under ``least`` of the detections flying the busiest
-    vehicle's track turned and moved to its own start (module docstring); None when no
-    vehicle is under it or no vehicle has a share to copy."""
-    idle = idle_vehicles(shares, least)
+def reseated_track(mission, track, shares, idle) -> Track | None:
+    """``track`` with every vehicle of ``idle`` (indices) flying the track of the vehicle
+    of the largest of ``shares`` turned and moved to its own start (module docstring);
+    None when there is no idle vehicle or the busiest is idle itself."""
     finite = [s if np.isfinite(s) else -math.inf for s in shares]
     busy = int(np.argmax(finite))
     if not idle or not np.isfinite(shares[busy]) or busy in idle:
@@ -60,12 +54,6 @@ def reseated_track(mission, track, shares, least) -> Track | None:
     return Track(track.times_s, states, track.mission_time_s, track.rudder_hold)
 
 
-def least_share(result) -> float:
-    """The smallest vehicle share of ``result``'s fleet report (NaN counts as 0)."""
-    shares = result.fleet.detection_share
-    return min(s if np.isfinite(s) else 0.0 for s in shares)
-
-
 def better(new, kept, time_tol) -> bool:
     """Whether the re-seated pass ``new`` replaces ``kept``: its validated upper bound
     meets the risk, its mission time is at most (1 + ``time_tol``) x the kept one's, and
@@ -74,7 +62,7 @@ def better(new, kept, time_tol) -> bool:
     if not (new.results.success and new.converged and new.validation is not None and new.fleet is not None):
         return False
     return (new.validation.ci95[1] <= R and new.mission_time_s <= kept.mission_time_s * (1 + time_tol)
-            and least_share(new) > least_share(kept))
+            and new.fleet.smallest_share() > kept.fleet.smallest_share())
 
 
 def reseat(kept, run, options, budget_left, halted, log=None):
@@ -90,12 +78,13 @@ def reseat(kept, run, options, budget_left, halted, log=None):
     for _ in range(n - 1):
         if kept.fleet is None or halted() or budget_left() <= 0:
             break
-        guess = reseated_track(mission, kept.track, kept.fleet.detection_share, least)
+        idle = kept.fleet.under(options.reseat)
+        guess = reseated_track(mission, kept.track, kept.fleet.detection_share, idle)
         if guess is None:
             break
         if log:
-            idle = ", ".join(str(k + 1) for k in idle_vehicles(kept.fleet.detection_share, least))
-            log(f"  reseat: vehicle(s) {idle} under {100 * least:.1f} % of the detections; planning "
+            names = ", ".join(str(k + 1) for k in idle)
+            log(f"  reseat: vehicle(s) {names} under {100 * least:.1f} % of the detections; planning "
                 f"again from T = {kept.mission_time_s:.2f} s with them flying the busiest vehicle's track")
         new = run(dataclasses.replace(kept, track=guess))
         tried.append(new)
@@ -105,9 +94,9 @@ def reseat(kept, run, options, budget_left, halted, log=None):
             break
         if log:
             log(f"  reseat: kept the re-seated plan, T = {new.mission_time_s:.2f} s, least share "
-                f"{100 * least_share(new):.1f} %")
+                f"{100 * new.fleet.smallest_share():.1f} %")
         kept = new
     return kept, tried
 
 
-__all__ = ["better", "idle_vehicles", "least_share", "reseat", "reseated_track"]
+__all__ = ["better", "reseat", "reseated_track"]

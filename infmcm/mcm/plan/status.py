@@ -66,10 +66,9 @@ def judge(result, options) -> tuple[str, str]:
     n = len(mission.vehicles)
     if fleet is not None and n > 1 and options.fair_share > 0:
         least = options.fair_share / n
-        for k, share in enumerate(fleet.detection_share, start=1):
-            if not share >= least:
-                why.append(f"vehicle {k} finds {100 * share:.1f} % of the detections, under "
-                           f"{100 * options.fair_share:g} % of an equal share ({100 * least:.1f} %)")
+        for k in fleet.under(options.fair_share):
+            why.append(f"vehicle {k + 1} finds {100 * fleet.detection_share[k]:.1f} % of the detections, "
+                       f"under {100 * options.fair_share:g} % of an equal share ({100 * least:.1f} %)")
     if why:
         return "feasible", "; ".join(why)
     tail = "" if width is None else f" to {100 * width:.2f} % of the mission time"
