@@ -16,11 +16,15 @@ def one_thread_env():
     return env
 
 
-def run_marked(cmd, mark):
+def run_marked(cmd, mark, timeout=None):
     """Run ``cmd`` with :func:`one_thread_env`; the JSON record its last stdout line
     starting with ``mark`` carries, or None and a one-line error (exit status and the
-    last lines of its output)."""
-    out = subprocess.run(cmd, capture_output=True, text=True, env=one_thread_env())
+    last lines of its output; "wall limit" when it ran past ``timeout`` seconds and was
+    killed)."""
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, env=one_thread_env(), timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None, "wall limit", f"killed after {timeout:g} s"
     lines = [ln[len(mark):] for ln in out.stdout.splitlines() if ln.startswith(mark)]
     if out.returncode != 0 or not lines:
         tail = (out.stderr.strip() or out.stdout.strip()).splitlines()[-3:]

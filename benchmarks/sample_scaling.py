@@ -1,7 +1,8 @@
 """Cost of the pandemic example (examples/pandemic.py) against its number of samples, both paths.
 
     .venv/bin/python benchmarks/sample_scaling.py [--samples 6,12,24,48,96,192] [--nfe 50]
-        [--paths structured,default] [--default-time-limit 120] [--seed 42] [--json OUT]
+        [--paths structured,default] [--default-time-limit 120] [--wall-limit 900] [--seed 42]
+        [--json OUT]
 
 For every sample count S and both solve paths, ``solve(linear_solver=...)``: "structured"
 (one sample transcribed, infmcm's interior point with a Schur complement over the
@@ -9,7 +10,10 @@ samples, docs/structured-solve.md) and "default" (the whole transcription, IPOPT
 MUMPS), on 50 Radau elements x 3 points, u piecewise constant, MonteCarlo(S, seed). Each
 run is its own subprocess with one BLAS thread (``--one PATH S`` prints one JSON line).
 The default path's iterations stop after ``--default-time-limit`` seconds (status
-time_limit; its per-iteration time is still measured).
+time_limit; its per-iteration time is still measured). IPOPT checks that limit only
+between iterations, and one iteration of the default path at 96 samples takes minutes,
+so every run is also killed after ``--wall-limit`` seconds (default 900; status
+"wall limit", no times).
 
 Per run: status, objective, iterations, seconds per iteration (all iterations, and the
 first 15), transcription, set-up (IPOPT's before its first iteration; the structured
@@ -92,6 +96,8 @@ def main():
     ap.add_argument("--nfe", type=int, default=50)
     ap.add_argument("--paths", default="structured,default")
     ap.add_argument("--default-time-limit", type=float, default=120.0)
+    ap.add_argument("--wall-limit", type=float, default=900.0,
+                    help="seconds after which a run (any path) is killed and recorded as 'wall limit'")
     ap.add_argument("--seed", type=int, default=42)
     ap.add_argument("--json", default=None)
     ap.add_argument("--one", nargs=2, metavar=("PATH", "SAMPLES"))
@@ -103,7 +109,7 @@ def main():
         for path in args.paths.split(","):
             cmd = [sys.executable, os.path.abspath(__file__), "--one", path, str(n), "--nfe", str(args.nfe),
                    "--seed", str(args.seed), "--default-time-limit", str(args.default_time_limit)]
-            rec, err, tail = run_marked(cmd, MARK)
+            rec, err, tail = run_marked(cmd, MARK, timeout=args.wall_limit)
             if rec is None:
                 rec = {"path": path, "samples": n, "status": err}
                 print(f"{path} {n}: {err}: {tail}", file=sys.stderr)

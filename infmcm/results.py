@@ -14,7 +14,8 @@ Fields of :class:`Results`:
                      ``structured.backsolve``, ``structured.evaluate`` (the seconds of the
                      KKT factorisations, back-solves and function evaluations),
                      ``structured.setup``, ``structured.results``, and the counts
-                     ``structured.factorisations`` and ``structured.sample_passes``
+                     ``structured.factorisations``, ``structured.sample_passes`` and
+                     ``structured.soft_restoration_steps``
 ``grid``             the supports: time points with quadrature weights, samples with
                      their weights (a :class:`~infmcm.transcribe.numpy_eval.Grid`)
 ``log``              per-iteration IPOPT log (objective, infeasibilities, mu, seconds)

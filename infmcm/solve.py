@@ -155,6 +155,16 @@ def _fast_methods(plain_build, plain_sum):
     return build_maps, summed
 
 
+def _check_asl():
+    from pyomo.contrib.pynumero.asl import AmplInterface
+
+    if not AmplInterface.available():
+        raise SetupError(
+            "PyNumero's ASL library is missing, so Pyomo cannot evaluate the model for IPOPT or "
+            "the structured path; run 'make setup' (or 'python -m infmcm.toolchain') to build it"
+        )
+
+
 def _check_cyipopt():
     import pyomo.environ as pyo
 
@@ -162,13 +172,6 @@ def _check_cyipopt():
     if not solver.available(exception_flag=False):
         raise SetupError(
             "cyipopt is not importable: install the 'cyipopt-wheels' package (make setup does)"
-        )
-    from pyomo.contrib.pynumero.asl import AmplInterface
-
-    if not AmplInterface.available():
-        raise SetupError(
-            "PyNumero's ASL library is missing, so Pyomo cannot hand the model to cyipopt; "
-            "run 'make setup' (or 'python -m infmcm.toolchain') to build it"
         )
     return solver
 
@@ -256,7 +259,10 @@ def solve(
         (:mod:`infmcm.structured`, docs/structured-solve.md), at a cost per iteration
         linear in the samples; a ModelError says why a model lacks the structure.
         "default": IPOPT with MUMPS on the whole transcription. "auto" (default): the
-        structured path where the structure is there, else the default one.
+        structured path where the structure is there, else the default one; where the
+        structured path ends without a result (``restoration_failed`` or ``error``:
+        it has no full restoration phase) the model is solved again on the default
+        path, and ``res.extra["structured_attempt"]`` says how the first attempt ended.
     """
     opts = dict(options or {})
     # IPOPT relaxes bounds by bound_relax_factor while it iterates; project the final point
@@ -274,7 +280,7 @@ def solve(
                          "or None to leave the BLAS libraries' threads as they are")
     if stop is not None and not callable(stop):
         raise ModelError(f"stop = {stop!r}: give a callable stop(iteration, objective, inf_pr), or None")
-    solver = _check_cyipopt()
+    _check_asl()  # both paths evaluate through PyNumero's ASL; only IPOPT's needs cyipopt
     limits = contextlib.nullcontext()
     if blas_threads is not None:
         from threadpoolctl import threadpool_limits
@@ -284,11 +290,37 @@ def solve(
         from .structured.driver import select
 
         prepared = select(model, linear_solver, time, samples, measure_form, warm_start, opts)
+        attempt = None
         if prepared is not None:
-            return _solve_structured(model, prepared, time_limit, progress, progress_every, check, stop)
-        return _transcribe_and_solve(model, solver, opts, time, samples, measure_form,
+            res = _solve_structured(model, prepared, time_limit, progress, progress_every, stop)
+            left = None if time_limit is None else time_limit - res.seconds["solve"]
+            if not (linear_solver == "auto" and res.status in _FALL_BACK and (left is None or left > 0)):
+                if check and not res.status.success:
+                    raise SolveError(f"model '{model.name}': the structured interior-point solve did not "
+                                     f"converge: {res.ipopt_status} ({res.status.value}) after "
+                                     f"{res.iterations} iterations: {res.message}",
+                                     status=res.status, results=res)
+                return res
+            # "auto" chose the structured path, which stopped where IPOPT, with its full
+            # restoration phase, may go on: solve the same model on IPOPT's path
+            attempt = (f"{res.ipopt_status} after {res.iterations} iterations in "
+                       f"{res.seconds['solve']:.2f} s: {res.message}")
+            if progress:
+                print(f"structured path: {attempt}; solving on IPOPT's path instead", flush=True)
+            from .structured.ipm import STRUCTURED_ONLY
+
+            opts = {k: v for k, v in opts.items() if k not in STRUCTURED_ONLY}
+            time_limit = left
+        res = _transcribe_and_solve(model, _check_cyipopt(), opts, time, samples, measure_form,
                                      time_limit, warm_start, progress, progress_every, tee, check,
                                      eliminate_derivatives, stop, kernel_hessian)
+        if attempt is not None:
+            res.extra["structured_attempt"] = attempt
+        return res
+
+
+#: statuses of the structured path after which linear_solver="auto" solves on IPOPT's path
+_FALL_BACK = (SolveStatus.RESTORATION_FAILED, SolveStatus.ERROR)
 
 
 def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, time_limit,
@@ -367,9 +399,9 @@ def _transcribe_and_solve(model, solver, opts, time, samples, measure_form, time
     return res
 
 
-def _solve_structured(model, prepared, time_limit, progress, progress_every, check, stop):
+def _solve_structured(model, prepared, time_limit, progress, progress_every, stop):
     """The structured path (:mod:`infmcm.structured`), with the same progress lines, time
-    limit, stop rule and errors as IPOPT's."""
+    limit and stop rule as IPOPT's."""
     from .structured.driver import solve_structured
 
     cb = _Progress(sys.stdout if progress else None, time_limit, progress_every, stop)
@@ -381,10 +413,6 @@ def _solve_structured(model, prepared, time_limit, progress, progress_every, che
         res.message = f"stopped by infmcm's time limit of {time_limit} s"
     elif res.status is SolveStatus.USER_STOP and cb.stopped is not None:
         res.message = f"stopped by the stop rule: {cb.stopped}"
-    if check and not res.status.success:
-        raise SolveError(f"model '{model.name}': the structured interior-point solve did not converge: "
-                         f"{res.ipopt_status} ({res.status.value}) after {res.iterations} iterations: "
-                         f"{res.message}", status=res.status, results=res)
     return res
 
 

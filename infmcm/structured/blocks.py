@@ -24,6 +24,7 @@ from scipy.sparse import csc_matrix
 
 from ..errors import ModelError
 from .template import per_sample_variables
+from .triangular import triangular_blocks
 
 
 class _Pattern:
@@ -128,6 +129,11 @@ class SampleBlocks:
                 f"model '{tr.model.name}': each sample has {self.n_y} variables but {len(self.rke)} "
                 "equations; the structured path takes samples whose variables its own equations "
                 "fix once the shared variables are given (an initial-value problem per sample)")
+        self._block_order(jr, jc, n, m)
+        if self.diagonal_blocks is None:
+            raise ModelError(f"model '{tr.model.name}': each sample's equations are structurally singular in "
+                             "its variables (no matching of equations to variables), so they do not fix "
+                             "the sample's states once the shared variables are given")
         # bounds
         xl, xu = nlp.primals_lb(), nlp.primals_ub()
         self.u_lb, self.u_ub = xl[self.iu], xu[self.iu]
@@ -165,6 +171,32 @@ class SampleBlocks:
         self.seconds_eval = 0.0
         self.evaluations = 0
         self._duals = np.zeros(m)
+        self._con_out = np.zeros(m)
+        # PyNumero's Hessian is ASL's lower triangle, then its off-diagonal entries again
+        # (the mirrored ones): read the triangle for every sample, mirror once
+        ndiag = int(np.count_nonzero(hr == hc))
+        self._nnz_lower = (len(hr) + ndiag) // 2
+        low = self._nnz_lower
+        self._mirror = np.flatnonzero(hr[:low] != hc[:low])
+        if not (np.array_equal(hr[low:], hc[:low][self._mirror]) and np.array_equal(hc[low:], hr[:low][self._mirror])):
+            raise ModelError("PyNumero's Hessian is not its lower triangle and the mirrored entries")
+        self._asl = nlp._asl
+
+    def _block_order(self, jr, jc, n, m):
+        """Order each sample's variables and equations block-triangularly
+        (:func:`~infmcm.structured.triangular.triangular_blocks`): the diagonal blocks are
+        then contiguous ranges, which the solves over all samples read as slices. Sets
+        ``diagonal_blocks`` ([(start, stop)]), None when dc/dy is structurally singular."""
+        pr, pc = _local(self.rke, m), _local(self.iy, n)
+        sel = (pr[jr] >= 0) & (pc[jc] >= 0)
+        blocks = triangular_blocks(pr[jr[sel]], pc[jc[sel]], self.n_y)
+        if blocks is None:
+            self.diagonal_blocks = None
+            return
+        self.iy = self.iy[np.concatenate([v for v, _ in blocks])]
+        self.rke = self.rke[np.concatenate([c for _, c in blocks])]
+        ends = np.cumsum([len(v) for v, _ in blocks])
+        self.diagonal_blocks = list(zip([0, *ends[:-1].tolist()], ends.tolist()))
 
     # ------------------------------------------------------------------ start point
     def start(self):
@@ -173,45 +205,6 @@ class SampleBlocks:
         u = np.nan_to_num(x[self.iu].copy())
         Y = np.tile(np.nan_to_num(x[self.iy]), (self.S, 1))
         return u, Y
-
-    def _triangular_blocks(self, B):
-        """The samples' equations in block-triangular order, from the pattern of their
-        square Jacobian ``B``: a perfect matching of rows to variables, then the
-        strongly connected components of "row i uses the variable matched to row j",
-        in topological order: [(local variable indices, local row indices)], each block
-        solvable once the ones before it are."""
-        from scipy.sparse import csr_matrix
-        from scipy.sparse.csgraph import connected_components, maximum_bipartite_matching
-
-        Bc = B.tocoo()
-        P = csr_matrix((np.ones(Bc.nnz), (Bc.row, Bc.col)), shape=B.shape)
-        var_of_row = maximum_bipartite_matching(P, perm_type="column")
-        if np.any(var_of_row < 0):
-            return None
-        row_of_var = np.empty_like(var_of_row)
-        row_of_var[var_of_row] = np.arange(len(var_of_row))
-        r, c = P.nonzero()
-        G = csr_matrix((np.ones(len(r)), (row_of_var[c], r)), shape=B.shape)  # j -> i
-        ncomp, label = connected_components(G, directed=True, connection="strong")
-        cr, cc = label[row_of_var[c]], label[r]
-        edges = {(a, b) for a, b in zip(cr.tolist(), cc.tolist()) if a != b}
-        indeg = np.zeros(ncomp, dtype=int)
-        succ = [[] for _ in range(ncomp)]
-        for a, b in edges:
-            succ[a].append(b)
-            indeg[b] += 1
-        order, ready = [], [i for i in range(ncomp) if indeg[i] == 0]
-        while ready:
-            a = ready.pop()
-            order.append(a)
-            for b in succ[a]:
-                indeg[b] -= 1
-                if indeg[b] == 0:
-                    ready.append(b)
-        rows_by = [[] for _ in range(ncomp)]
-        for i, lab in enumerate(label):
-            rows_by[lab].append(i)
-        return [(var_of_row[np.array(rows_by[a])], np.array(rows_by[a])) for a in order]
 
     def simulate(self, u, Y, tol=1e-10, max_iter=50):
         """Each sample's variables solved from its own equations c(y_k, u; xi_k) = 0 at
@@ -226,9 +219,7 @@ class SampleBlocks:
         returns (Y, number solved)."""
         t0 = _time.perf_counter()
         nlp = self.nlp
-        if getattr(self, "_blocks", None) is None:
-            nlp.set_primals(self._x(u, Y[0], 0))
-            self._blocks = self._triangular_blocks(self.JB.matrix(self.JB.take(nlp.evaluate_jacobian().data)))
+        blocks = [(np.arange(a, z), np.arange(a, z)) for a, z in self.diagonal_blocks]
         Y = Y.copy()
         lo, hi = self.y_lb, self.y_ub
         solved, prev = 0, None
@@ -237,8 +228,8 @@ class SampleBlocks:
             y = None
             if prev is not None:
                 y = self._newton(u, prev.copy(), k, everything, tol, max_iter, sparse=True)
-            if y is None and self._blocks is not None:
-                y = self._newton(u, Y[k].copy(), k, self._blocks, tol, max_iter, sparse=False)
+            if y is None:
+                y = self._newton(u, Y[k].copy(), k, blocks, tol, max_iter, sparse=False)
             if y is not None and np.all(y >= lo - 1e-9) and np.all(y <= hi + 1e-9):
                 Y[k] = y
                 prev = y
@@ -319,7 +310,7 @@ class SampleBlocks:
         dk = np.empty((self.S, self.mki))
         for k in range(self.S):
             nlp.set_primals(self._x(u, Y[k], k))
-            c = nlp.evaluate_constraints() - self.c_rhs
+            c = nlp.evaluate_constraints(out=self._con_out) - self.c_rhs
             if k == 0:
                 c0e, d0 = c[self.r0e], c[self.r0i]
             ce[k] = c[self.rke]
@@ -338,22 +329,27 @@ class SampleBlocks:
         nlp = self.nlp
         S = self.S
         jac = np.empty((S, self.nnz_jac))
-        hes = np.empty((S, self.nnz_hes))
+        low = np.empty((S, self._nnz_lower))
         duals = self._duals
+        # PyNumero's AMPL interface called directly (PyomoNLP's methods copy and rebuild
+        # a matrix each call, which costs more than one sample's evaluation); its Hessian
+        # needs the objective and the constraints evaluated at the same point first
+        asl, g = self._asl, self._con_out
         for k in range(S):
-            nlp.set_primals(self._x(u, Y[k], k))
-            jac[k] = nlp.evaluate_jacobian().data
+            x = self._x(u, Y[k], k)
+            asl.eval_g(x, g)
+            asl.eval_jac_g(x, jac[k])
+            asl.eval_f(x)
             if k == 0:
                 duals[:] = 0.0
                 duals[self.r0e], duals[self.r0i] = l0e, l0i
-                nlp.set_duals(duals)
-                nlp.set_obj_factor(sigma)
-                h0 = nlp.evaluate_hessian_lag().data
-                nlp.set_obj_factor(0.0)
+                h0 = np.empty(self._nnz_lower)
+                asl.eval_hes_lag(x, duals, h0, obj_factor=float(sigma))
             duals[:] = 0.0
             duals[self.rke], duals[self.rki] = lke[k], lki[k]
-            nlp.set_duals(duals)
-            hes[k] = nlp.evaluate_hessian_lag().data
+            asl.eval_hes_lag(x, duals, low[k], obj_factor=0.0)
+        hes = np.concatenate([low, low[:, self._mirror]], axis=1)
+        h0 = np.concatenate([h0, h0[self._mirror]])
         out = {
             "J0e": self.J0e.matrix(self.J0e.take(jac[0])), "J0i": self.J0i.matrix(self.J0i.take(jac[0])),
             "Huu": self.Huu.matrix(self.Huu.take(h0 + hes.sum(axis=0))),

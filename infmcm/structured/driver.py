@@ -91,6 +91,7 @@ def solve_structured(prepared, callback, log):
         "structured.evaluate": r.seconds["evaluate"],
         "structured.factorisations": float(r.factorisations),
         "structured.sample_passes": float(r.passes),
+        "structured.soft_restoration_steps": float(r.soft_steps),
         "structured.results": _time.perf_counter() - t_res,
     })
     m = tr.model

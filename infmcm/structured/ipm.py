@@ -8,9 +8,11 @@ correction by a shift dw of the Hessian (first 1e-4, then x100 on a first correc
 x8 after), the fraction-to-the-boundary rule tau = max(0.99, 1 - mu), a filter line
 search on (constraint violation, barrier function) with IPOPT's constants, and IPOPT's
 scaled optimality error for the stopping test (``tol``, default 1e-8) with its
-unscaled tolerances. What it leaves out: second-order corrections, the feasibility
-restoration phase (a line search that fails ends the solve with ``restoration needed``),
-NLP scaling. IPOPT itself cannot take another linear solver through cyipopt, hence this
+unscaled tolerances. Where the line search finds no acceptable step it takes IPOPT's
+first resort, the soft restoration: the largest step that keeps the bounds, accepted
+when it lowers the barrier problem's primal-dual error. What it leaves out:
+second-order corrections, the feasibility restoration phase proper (a soft restoration
+that makes no progress ends the solve with ``restoration needed``), NLP scaling. IPOPT itself cannot take another linear solver through cyipopt, hence this
 loop: its one expensive step, the linear system, is :class:`~infmcm.structured.kkt.SchurKKT`.
 """
 
@@ -30,6 +32,8 @@ IPM_OPTIONS = {
     "dual_inf_tol": 1.0, "compl_inf_tol": 1e-4, "bound_push": 1e-8, "bound_frac": 1e-8,
     "bound_relax_factor": 1e-8, "honor_original_bounds": "yes", "simulate_start": "yes",
 }
+#: those of them IPOPT does not take
+STRUCTURED_ONLY = ("simulate_start",)
 
 
 @dataclass
@@ -44,6 +48,7 @@ class IPMResult:
     objective: float
     factorisations: int = 0
     passes: int = 0
+    soft_steps: int = 0  #: steps taken by the soft restoration
     seconds: dict = field(default_factory=dict)
 
 
@@ -148,6 +153,19 @@ def solve_ipm(b, opts, callback=None):
         gY = b.JB.rmatvec(D["B"], lke) + b.JIy.rmatvec(D["JIy"], lki)
         return L.pack(gu, gY, -l0i, -lki)
 
+    def pd_error(z, res, lam, vL, vU, mu):
+        """The barrier problem's unscaled primal-dual error at z (IPOPT's soft
+        restoration test): max of dual infeasibility, constraint violation and
+        complementarity, and the derivatives evaluated there."""
+        u, Y = L.unpack(z)[:2]
+        D = b.derivatives(u, Y, 1.0, *lam)
+        g = b.gradient(u)
+        dual = grad_lagrangian(D, g, *lam) - vL + vU
+        gl = np.where(hasL, z - zl, 0.0)
+        gu = np.where(hasU, zu - z, 0.0)
+        comp = max(np.abs(gl * vL - mu)[hasL].max(initial=0.0), np.abs(gu * vU - mu)[hasU].max(initial=0.0))
+        return max(float(np.abs(dual).max(initial=0.0)), max(float(np.abs(r).max(initial=0.0)) for r in res), comp)
+
     mu = float(opts["mu_init"])
     f, res = evaluate(z)
     # least-squares multipliers, as IPOPT's default (dropped when larger than 1e3)
@@ -164,6 +182,7 @@ def solve_ipm(b, opts, callback=None):
     theta0 = theta_of(res)
     theta_min, theta_max = 1e-4 * max(1.0, theta0), 1e4 * max(1.0, theta0)
     filt = []
+    soft, soft_steps = 0, 0   # soft restoration steps in a row, and in all
     dw_last = 0.0
     status, message, it = "max_iter", "maximum number of iterations reached", 0
     s_max = 100.0
@@ -274,10 +293,32 @@ def solve_ipm(b, opts, callback=None):
             if accepted:
                 break
             alpha *= 0.5
+        if not accepted and soft < 10:
+            # IPOPT's soft restoration (at most 10 steps in a row): the step to the
+            # largest primal and dual step that keeps the bounds, accepted when it
+            # lowers the barrier problem's primal-dual error by a factor 1 - 1e-4
+            a = min(a_max, a_z)
+            zt = z + a * dz
+            ft, rest = evaluate(zt)
+            lam_t = [l0e + a * d0e, lke + a * dke, l0i + a * d0i, lki + a * dki]
+            vLt, vUt = vL + a * dvL, vU + a * dvU
+            E_now = max(inf_du, inf_pr, compl(mu))
+            if np.isfinite(ft) and pd_error(zt, rest, lam_t, vLt, vUt, mu) <= (1 - 1e-4) * E_now:
+                soft += 1
+                soft_steps += 1
+                z, f, res = zt, ft, rest
+                l0e, lke, l0i, lki = lam_t
+                vL, vU = vLt, vUt
+                gapL = np.where(hasL, z - zl, 1.0)
+                gapU = np.where(hasU, zu - z, 1.0)
+                vL = np.where(hasL, np.clip(vL, mu / (1e10 * gapL), 1e10 * mu / gapL), 0.0)
+                vU = np.where(hasU, np.clip(vU, mu / (1e10 * gapU), 1e10 * mu / gapU), 0.0)
+                continue
         if not accepted:
             status, message = "restoration needed", (f"the line search found no acceptable step at iteration {it} "
                                                      "(IPOPT would enter its restoration phase)")
             break
+        soft = 0
         if not ftype:
             filt.append(((1 - 1e-5) * theta, phi - 1e-8 * theta))
         z = zt
@@ -298,4 +339,5 @@ def solve_ipm(b, opts, callback=None):
         "evaluate": b.seconds_eval, "total": _time.perf_counter() - t_start,
     }
     return IPMResult(u=u.copy(), Y=Y.copy(), status=status, message=message, iterations=it,
-                     objective=b.objective(u), factorisations=kkt.factorisations, passes=kkt.passes, seconds=seconds)
+                     objective=b.objective(u), factorisations=kkt.factorisations, passes=kkt.passes,
+                     soft_steps=soft_steps, seconds=seconds)

@@ -11,15 +11,17 @@ First the slacks and the inequality multipliers go (ds = JI dx - r4,
 dlI = Ds ds - r2), which adds JI' Ds JI to W. What is left couples the samples only
 through the shared variables u. Sample k's block [[Wkk, Bk'], [Bk, 0]] has a square
 Jacobian Bk = dc_k/dy_k (its states are fixed by its own equations), so its inverse
-needs only a sparse LU factorisation of Bk. The shared equations J0 du = r (for a
-piecewise-constant control, its values inside an element tied to the element's) are
-taken by a null-space basis Z of J0 (from a QR factorisation of J0'), so with
+needs only solves with Bk: :mod:`infmcm.structured.triangular` does them for every
+sample at once (block forward substitution in the equations' block-triangular order).
+The shared equations J0 du = r (for a piecewise-constant control, its values inside an
+element tied to the element's) are taken by a sparse null-space basis Z of J0, so with
 Xk = Bk^-1 Ak Z (Ak = dc_k/du) the samples give the reduced Hessian
 
     T = Z' W_uu Z - sum_k (Z' Wuk Xk + Xk' Wku Z - Xk' Wkk Xk),
 
-of size n_u - m0e: one sparse LU and n_u - m0e right-hand sides per sample, linear in
-the samples, then one dense Cholesky factorisation. Each sample's block has exactly n_y
+of size n_u - m0e: n_u - m0e right-hand sides per sample, linear in the samples, each
+sample's matrices stacked into one sparse matrix so that the sums are single products,
+then one dense Cholesky factorisation. Each sample's block has exactly n_y
 positive and n_y negative eigenvalues whatever Wkk is (a square nonsingular Bk), so the
 whole matrix has IPOPT's wanted inertia (as many positive eigenvalues as variables, as
 many negative as equations) exactly when J0 has full row rank and T is positive
@@ -33,14 +35,12 @@ import time as _time
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.sparse import diags
-from scipy.sparse.linalg import splu
+from scipy.sparse import csr_matrix, diags
 
 from ..errors import SolveError
+from .triangular import SingularBlock, block_solver
 
-
-class SingularBlock(Exception):
-    """A sample's Jacobian dc_k/dy_k is singular at this point."""
+__all__ = ["SchurKKT", "SingularBlock"]
 
 
 class _Product:
@@ -76,6 +76,7 @@ class _Product:
         self.scatter = csr_matrix((np.ones(len(pp)), (np.arange(len(pp)), self.pos_pair)),
                                   shape=(len(pp), self.n))
         rows, self.indices = (U // n2), (U % n2).astype(np.int32)
+        self.prow, self.pcol = rows.astype(np.int64), self.indices.astype(np.int64)
         self.indptr = np.concatenate(([0], np.cumsum(np.bincount(rows, minlength=n1)))).astype(np.int32)
 
     def data(self, Pd, Qd, w, base=None, diag=None):
@@ -92,6 +93,29 @@ class _Product:
         from scipy.sparse import csr_matrix
 
         return csr_matrix((row, self.indices, self.indptr), shape=self.shape)
+
+
+class _Stack:
+    """S copies of one sample's sparse pattern (entries at ``rows``, ``cols`` of an
+    n1 x n2 matrix) as one CSR matrix: on the diagonal (S n1 x S n2) or stacked
+    (S n1 x n2). ``matrix(data)`` takes every sample's data (S, nnz), in the pattern's
+    order: the samples' products and solves become single sparse operations."""
+
+    def __init__(self, rows, cols, shape, S, diagonal):
+        n1, n2 = shape
+        nnz = len(rows)
+        k = np.repeat(np.arange(S, dtype=np.int64), nnz)
+        R = np.tile(np.asarray(rows, dtype=np.int64), S) + k * n1
+        C = np.tile(np.asarray(cols, dtype=np.int64), S) + (k * n2 if diagonal else 0)
+        self.shape = (S * n1, S * n2 if diagonal else n2)
+        self.perm = np.lexsort((C, R))
+        idx = np.int32 if max(self.shape) < 2**31 and S * nnz < 2**31 else np.int64
+        self.indices = C[self.perm].astype(idx)
+        self.indptr = np.concatenate(([0], np.cumsum(np.bincount(R, minlength=self.shape[0])))).astype(idx)
+
+    def matrix(self, data):
+        return csr_matrix((np.ascontiguousarray(data).ravel()[self.perm], self.indices, self.indptr),
+                          shape=self.shape)
 
 
 class SchurKKT:
@@ -113,6 +137,13 @@ class SchurKKT:
         self.Pkk = _Product(b.JIy, b.JIy, base=b.Hyy, diagonal=True)
         self.Pku = _Product(b.JIy, b.JIu, base=b.Hyu)
         self.Puu = _Product(b.JIu, b.JIu)
+        self.blocks = block_solver(b.diagonal_blocks, b.JB.rows, b.JB.cols, b.n_y)
+        S, n_y, n_u = b.S, b.n_y, b.n_u
+        self._A_pattern = csr_matrix((np.ones(len(b.JA.rows)), (b.JA.rows, b.JA.cols)), shape=(n_y, n_u))
+        self.sA = _Stack(b.JA.rows, b.JA.cols, (n_y, n_u), S, diagonal=False)
+        self.sKK = _Stack(self.Pkk.prow, self.Pkk.pcol, (n_y, n_y), S, diagonal=True)
+        self.sKU = _Stack(self.Pku.prow, self.Pku.pcol, (n_y, n_u), S, diagonal=False)
+        self.sJIy = _Stack(b.JIy.rows, b.JIy.cols, (b.mki, n_y), S, diagonal=True)
 
     def factorise(self, D, Dx_u, Dx_y, Ds0, Dsk, dw):
         """Factorise at the derivative blocks ``D`` (SampleBlocks.derivatives) with
@@ -127,9 +158,10 @@ class SchurKKT:
             self.seconds_factorise += _time.perf_counter() - t0
 
     def _factorise(self, D, Dx_u, Dx_y, Ds0, Dsk, dw):
-        # The samples' LU factors and X = B^-1 A Z do not depend on dw, and the reduced
-        # Hessian is T0 + dw T1: the samples are passed once per point and diagonals,
-        # and each trial shift of an inertia correction costs one small Cholesky.
+        # The samples' block factors and X = B^-1 A Z do not depend on dw, and the
+        # reduced Hessian is T0 + dw T1: the samples are passed once per point and
+        # diagonals, and each trial shift of an inertia correction costs one small
+        # Cholesky factorisation (T1 is formed at the first nonzero shift).
         refs = (D, Dx_u, Dx_y, Ds0, Dsk)
         if self._refs is None or any(a is not b for a, b in zip(refs, self._refs)):
             self._refs = None
@@ -138,19 +170,18 @@ class SchurKKT:
         self.ok = False
         if self._singular:
             return "singular"
+        if dw != 0.0 and self.T1 is None:
+            self.T1 = self._shift_part()
         try:
-            self.chol = sla.cho_factor(self.T0 + dw * self.T1)
+            self.chol = sla.cho_factor(self.T0 + dw * self.T1 if dw != 0.0 else self.T0)
         except np.linalg.LinAlgError:
             return "indefinite"
-        b = self.b
         self.dw = dw
         self.D0 = Ds0 + dw
         self.Dk = Dsk + dw
         self.Wuu = (self.Wuu0 + dw * self.Wuu1).tocsr()
-        Wkk_d = self.Wkk0_d + dw * self.Wkk1_d
-        Wku_d = self.Wku0_d + dw * self.Wku1_d
-        self.store = [(lu, A, self.Pkk.matrix(Wkk_d[k]), self.Pku.matrix(Wku_d[k]))
-                      for k, (lu, A) in enumerate(self._lus)]
+        self.Wkk = self.sKK.matrix(self.Wkk0_d + dw * self.Wkk1_d)
+        self.Wku = self.sKU.matrix(self.Wku0_d + dw * self.Wku1_d)
         self.ok = True
         return "ok"
 
@@ -159,18 +190,21 @@ class SchurKKT:
         self.passes += 1
         self.D = D
         self._singular = False
-        n_u, m0e = b.n_u, b.m0e
+        self.T1 = None
+        S, n_u, n_y, m0e = b.S, b.n_u, b.n_y, b.m0e
         if m0e:
-            Q, R = np.linalg.qr(D["J0e"].toarray().T, mode="complete")
-            d = np.abs(np.diag(R[:m0e]))
+            J = D["J0e"].toarray()
+            Q, R = np.linalg.qr(J.T)
+            d = np.abs(np.diag(R))
             if d.min() <= 1e-12 * max(1.0, d.max()):
                 self._singular = True
                 return
-            self.Yb, self.Z, self.R = Q[:, :m0e], Q[:, m0e:], R[:m0e]
+            self.Yb, self.R = Q, R
+            Z = self._null_basis(J)
         else:
-            self.Yb, self.Z, self.R = np.zeros((n_u, 0)), np.eye(n_u), np.zeros((0, 0))
-        Z = self.Z
-        ones_k = np.ones_like(Dsk)
+            self.Yb, self.R = np.zeros((n_u, 0)), np.zeros((0, 0))
+            Z = np.eye(n_u)
+        self._ones_k = np.ones_like(Dsk)
         Wuu0 = D["Huu"] + diags(Dx_u)
         Wuu1 = diags(np.ones(n_u))
         if b.m0i:
@@ -178,42 +212,69 @@ class SchurKKT:
             Wuu0 = Wuu0 + J0i.T @ diags(Ds0) @ J0i
             Wuu1 = Wuu1 + J0i.T @ J0i
         Wuu0 = Wuu0 + self.Puu.matrix(self.Puu.data(D["JIu"], D["JIu"], Dsk).sum(axis=0))
-        Wuu1 = Wuu1 + self.Puu.matrix(self.Puu.data(D["JIu"], D["JIu"], ones_k).sum(axis=0))
+        Wuu1 = Wuu1 + self.Puu.matrix(self.Puu.data(D["JIu"], D["JIu"], self._ones_k).sum(axis=0))
         self.Wuu0, self.Wuu1 = Wuu0.tocsr(), Wuu1.tocsr()
         self.Wkk0_d = self.Pkk.data(D["JIy"], D["JIy"], Dsk, base=D["Hyy"], diag=Dx_y)
-        self.Wkk1_d = self.Pkk.data(D["JIy"], D["JIy"], ones_k, diag=np.ones_like(Dx_y))
+        self.Wkk1_d = self.Pkk.data(D["JIy"], D["JIy"], self._ones_k, diag=np.ones_like(Dx_y))
         self.Wku0_d = self.Pku.data(D["JIy"], D["JIu"], Dsk, base=D["Hyu"])
-        self.Wku1_d = self.Pku.data(D["JIy"], D["JIu"], ones_k)
-        T0 = Z.T @ (self.Wuu0 @ Z)
-        T1 = Z.T @ (self.Wuu1 @ Z)
-        self._lus = []
-        for k in range(b.S):
-            B, A = b.JB.matrix(D["B"][k]), b.JA.matrix(D["A"][k]).tocsr()
-            try:
-                lu = splu(B)
-            except RuntimeError as exc:
-                raise SingularBlock(f"sample {k}: {exc}") from None
-            X = lu.solve(np.asfortranarray(A @ Z))
-            if not np.all(np.isfinite(X)):
-                raise SingularBlock(f"sample {k}: dc/dy is numerically singular")
-            Wkk0, Wku0 = self.Pkk.matrix(self.Wkk0_d[k]), self.Pku.matrix(self.Wku0_d[k])
-            Wku1 = self.Pku.matrix(self.Wku1_d[k])
-            C0 = (Wku0 @ Z).T @ X
-            C1 = (Wku1 @ Z).T @ X
-            JX = b.JIy.matrix(D["JIy"][k]) @ X
-            T0 += X.T @ (Wkk0 @ X) - C0 - C0.T
-            T1 += X.T @ X + JX.T @ JX - C1 - C1.T
-            self._lus.append((lu, A))
-        self.T0, self.T1 = 0.5 * (T0 + T0.T), 0.5 * (T1 + T1.T)
+        self.Wku1_d = self.Pku.data(D["JIy"], D["JIu"], self._ones_k)
+        self.blocks.factorise(D["B"])
+        self.A = self.sA.matrix(D["A"])
+        # Z's columns in the order of the first diagonal block their A Z reaches (from
+        # the pattern of A, the same for every sample): then B^-1 A Z is zero in each
+        # block beyond its leading columns (a control of a later element moves no
+        # earlier state), and the solve skips those zeros
+        reach = (self._A_pattern @ (Z != 0)) > 0
+        first = self.blocks.first_step(reach[None])
+        order = np.argsort(first, kind="stable")
+        Z = self.Z = np.ascontiguousarray(Z[:, order])
+        lead = np.searchsorted(first[order], np.arange(self.blocks.n_steps), side="right")
+        AZ = np.asarray(self.A @ Z).reshape(S, n_y, -1)
+        # every sample's B_k^-1 A_k Z, stacked, in A Z's own memory
+        X = self.blocks.solve(AZ, lead=lead, overwrite=True).reshape(S * n_y, -1)
+        if not np.all(np.isfinite(X)):
+            k = int(np.flatnonzero((~np.isfinite(X.reshape(S, -1))).any(axis=1))[0])
+            raise SingularBlock(f"sample {k}: dc/dy is numerically singular")
+        self.X = X
+        # T0 = Z' Wuu Z + sum_k (Xk' Wkk Xk - Z' Wuk Xk - Xk' Wku Z); the cross terms
+        # as Z' (Wku' X), which never forms the tall Wku Z
+        C0 = Z.T @ np.asarray(self.sKU.matrix(self.Wku0_d).T @ X)
+        T0 = X.T @ np.asarray(self.sKK.matrix(self.Wkk0_d) @ X) + Z.T @ (self.Wuu0 @ Z) - C0 - C0.T
+        self.T0 = 0.5 * (T0 + T0.T)
+
+    @staticmethod
+    def _null_basis(J):
+        """A basis of J's null space that keeps J's sparsity: the columns P [-J_B^-1 J_N; I]
+        for basic columns J_B chosen by a column-pivoted QR factorisation (the best
+        conditioned choice it finds). For a piecewise-constant control's ties (its values
+        in an element equal) each column is one element's values: A Z is as sparse as
+        A, which the solve of B^-1 A Z uses. (The LU solve keeps exact zeros where J_B
+        is block diagonal after a permutation.)"""
+        m, n = J.shape
+        _, piv = sla.qr(J, mode="r", pivoting=True)
+        basic, non = piv[:m], piv[m:]
+        Z = np.zeros((n, n - m))
+        Z[basic] = -sla.solve(J[:, basic], J[:, non])
+        Z[non, np.arange(n - m)] = 1.0
+        return Z
+
+    def _shift_part(self):
+        """T1, the reduced Hessian's part that multiplies the shift dw."""
+        Z, X, D = self.Z, self.X, self.D
+        JX = np.asarray(self.sJIy.matrix(D["JIy"]) @ X)
+        C1 = Z.T @ np.asarray(self.sKU.matrix(self.Wku1_d).T @ X)
+        T1 = X.T @ X + JX.T @ JX + Z.T @ (self.Wuu1 @ Z) - C1 - C1.T   # numpy: a syrk each
+        return 0.5 * (T1 + T1.T)
+
+    def _flat(self, M, v):
+        """M @ v for a stacked matrix M, as (S, n_y)."""
+        return np.asarray(M @ v.ravel()).reshape(self.b.S, -1)
 
     def _suu_dot(self, v):
         """S_uu v, the Schur complement (before the null-space reduction) times v."""
-        out = self.Wuu @ v
-        for lu, A, Wkk, Wku in self.store:
-            a = lu.solve(A @ v)
-            c = lu.solve(Wku @ v - Wkk @ a, trans="T")
-            out -= Wku.T @ a + A.T @ c
-        return out
+        a = self.blocks.solve(self._flat(self.A, v))
+        c = self.blocks.solve(self._flat(self.Wku, v) - self._flat(self.Wkk, a), trans=True)
+        return self.Wuu @ v - self.Wku.T @ a.ravel() - self.A.T @ c.ravel()
 
     def solve(self, r1u, r1y, r2s0, r2sk, r30, r3k, r40, r4k):
         """The step (du, dY, ds0, dsk, dl0e, dlke, dl0i, dlki) for the right-hand sides
@@ -221,18 +282,16 @@ class SchurKKT:
         if not self.ok:
             raise SolveError("the structured KKT system is not factorised")
         t0 = _time.perf_counter()
-        b, D = self.b, self.D
+        b, D, B = self.b, self.D, self.blocks
         q0 = self.D0 * r40 + r2s0
         qk = self.Dk * r4k + r2sk
         ru0 = r1u + b.JIu.rmatvec(D["JIu"], qk).sum(axis=0)
         if b.m0i:
             ru0 += D["J0i"].T @ q0
         ry = r1y + b.JIy.rmatvec(D["JIy"], qk)
-        ru = ru0.copy()
-        for k, (lu, A, Wkk, Wku) in enumerate(self.store):
-            xk = lu.solve(r3k[k])
-            gk = lu.solve(ry[k] - Wkk @ xk, trans="T")
-            ru -= Wku.T @ xk + A.T @ gk
+        xk = B.solve(r3k)
+        gk = B.solve(ry - self._flat(self.Wkk, xk), trans=True)
+        ru = ru0 - self.Wku.T @ xk.ravel() - self.A.T @ gk.ravel()
         du = np.zeros(b.n_u)
         if b.m0e and np.any(r30):
             du = self.Yb @ sla.solve_triangular(self.R, r30, trans="T")
@@ -240,13 +299,9 @@ class SchurKKT:
         else:
             rhs = ru
         du = du + self.Z @ sla.cho_solve(self.chol, self.Z.T @ rhs)
-        dY = np.empty_like(r1y)
-        dlke = np.empty_like(r3k)
-        rest = ru0 - self.Wuu @ du
-        for k, (lu, A, Wkk, Wku) in enumerate(self.store):
-            dY[k] = lu.solve(r3k[k] - A @ du)
-            dlke[k] = lu.solve(ry[k] - Wku @ du - Wkk @ dY[k], trans="T")
-            rest -= Wku.T @ dY[k] + A.T @ dlke[k]
+        dY = B.solve(r3k - self._flat(self.A, du))
+        dlke = B.solve(ry - self._flat(self.Wku, du) - self._flat(self.Wkk, dY), trans=True)
+        rest = ru0 - self.Wuu @ du - self.Wku.T @ dY.ravel() - self.A.T @ dlke.ravel()
         dsk = b.JIy.matvec(D["JIy"], dY) + b.JIu.matvec(D["JIu"], du) - r4k
         dl0e = sla.solve_triangular(self.R, self.Yb.T @ rest) if b.m0e else np.zeros(0)
         ds0 = (D["J0i"] @ du - r40) if b.m0i else np.zeros(0)

@@ -97,3 +97,26 @@ def test_unknown_linear_solver(drag_transfer):
     with pytest.raises(ModelError, match="linear_solver = 'ma57'"):
         drag_transfer().solve(time=im.Collocation(nfe=5, ncp=3), samples=im.MonteCarlo(3, seed=1),
                                linear_solver="ma57", progress=False)
+
+
+def test_auto_solves_on_ipopts_path_where_the_structured_path_fails(drag_transfer, monkeypatch, capsys):
+    """A structured solve that ends in a failed line search: "auto" solves the model again
+    with IPOPT and says so; "structured" raises with the structured path's status."""
+    import infmcm.structured.driver as driver
+    from infmcm.errors import SolveError
+
+    real = driver.solve_ipm
+
+    def failing(b, opts, callback=None):
+        r = real(b, dict(opts, max_iter=2), callback)
+        r.status, r.message = "restoration needed", "the line search found no acceptable step (test)"
+        return r
+
+    monkeypatch.setattr(driver, "solve_ipm", failing)
+    kw = dict(time=im.Collocation(nfe=10, ncp=3), samples=im.MonteCarlo(3, seed=3))
+    res = drag_transfer().solve(progress=True, options={"simulate_start": "yes"}, **kw)
+    assert res.ipopt_status == "Solve_Succeeded"
+    assert res.extra["structured_attempt"].startswith("structured: restoration needed after 2 iterations")
+    assert "solving on IPOPT's path instead" in capsys.readouterr().out
+    with pytest.raises(SolveError, match="restoration needed"):
+        drag_transfer().solve(progress=False, linear_solver="structured", **kw)
