@@ -13,7 +13,9 @@ right-hand sides a sample (the reduced Hessian's B^-1 A Z) and with one, by
 - ``TriangularSolver`` (merge M): the batched forward substitution the path uses, its
   blocks merged up to M variables.
 
-Then the evaluations an iteration needs at every sample (constraints, Jacobian,
+Then TriangularSolver's factorisation and solve with 51 right-hand sides on one thread,
+and on two threads, each with half of the samples; and the evaluations an iteration
+needs at every sample (constraints, Jacobian,
 objective, Hessian of the Lagrangian, through PyNumero's AMPL interface as
 SampleBlocks.derivatives calls it) on one thread, and split over two threads with an
 AMPL interface each (the calls release the interpreter lock).
@@ -101,6 +103,21 @@ def main():
         t1, _ = best(lambda: tri.solve(r1), r)
         name = f"TriangularSolver (merge {merge}, {tri.n_steps} steps)"
         print(f"{name:40s} {tf:12.4f} {ts:11.4f} {t1:10.4f} {np.abs(X - ref).max() / np.abs(ref).max():9.1e}")
+
+    h = S // 2
+    halves = [TriangularSolver(b.diagonal_blocks, rows, cols, n) for _ in range(2)]
+    whole = TriangularSolver(b.diagonal_blocks, rows, cols, n)
+
+    def on_half(i):
+        part = slice(0, h) if i == 0 else slice(h, S)
+        halves[i].factorise(data[part])
+        halves[i].solve(R[part])
+
+    t_one, _ = best(lambda: (whole.factorise(data), whole.solve(R)), r)
+    with ThreadPoolExecutor(2) as ex:
+        t_two, _ = best(lambda: list(ex.map(on_half, [0, 1])), r)
+    print(f"TriangularSolver (merge 16), factorise + solve 51: one thread {t_one:.4f} s, two threads on "
+          f"halves of the samples {t_two:.4f} s (ratio {t_two / t_one:.2f})")
 
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
 

@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/sample_scaling.py [--samples 6,12,24,48,96,192] [--nfe 50]
         [--paths structured,default] [--default-time-limit 120] [--wall-limit 900] [--seed 42]
-        [--json OUT]
+        [--sample-threads 1] [--json OUT]
 
 For every sample count S and both solve paths, ``solve(linear_solver=...)``: "structured"
 (one sample transcribed, infmcm's interior point with a Schur complement over the
@@ -13,7 +13,8 @@ The default path's iterations stop after ``--default-time-limit`` seconds (statu
 time_limit; its per-iteration time is still measured). IPOPT checks that limit only
 between iterations, and one iteration of the default path at 96 samples takes minutes,
 so every run is also killed after ``--wall-limit`` seconds (default 900; status
-"wall limit", no times).
+"wall limit", no times). ``--sample-threads N`` runs the structured path with its samples
+in N groups, each on a thread (``options={"sample_threads": N}``).
 
 Per run: status, objective, iterations, seconds per iteration (all iterations, and the
 first 15), transcription, set-up (IPOPT's before its first iteration; the structured
@@ -36,7 +37,7 @@ MARK = "SAMPLE_SCALING "
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def one(path, n, nfe, seed, limit):
+def one(path, n, nfe, seed, limit, threads=1):
     sys.path.insert(0, os.path.join(HERE, "..", "examples"))
     import infmcm as im
     from pandemic import pandemic_model
@@ -45,7 +46,8 @@ def one(path, n, nfe, seed, limit):
     t0 = time.perf_counter()
     res = m.solve(time=im.Collocation(nfe=nfe, ncp=3), samples=im.MonteCarlo(n, seed=seed),
                   linear_solver=path, progress=False, check=False,
-                  time_limit=(limit if path == "default" else None))
+                  time_limit=(limit if path == "default" else None),
+                  options=({"sample_threads": threads} if path == "structured" and threads > 1 else None))
     wall = time.perf_counter() - t0
     s = res.seconds
     it = max(res.iterations, 1)
@@ -100,15 +102,19 @@ def main():
                     help="seconds after which a run (any path) is killed and recorded as 'wall limit'")
     ap.add_argument("--seed", type=int, default=42)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--sample-threads", type=int, default=1,
+                    help="the structured path's sample_threads (groups of samples on threads of their own)")
     ap.add_argument("--one", nargs=2, metavar=("PATH", "SAMPLES"))
     args = ap.parse_args()
     if args.one:
-        return one(args.one[0], int(args.one[1]), args.nfe, args.seed, args.default_time_limit)
+        return one(args.one[0], int(args.one[1]), args.nfe, args.seed, args.default_time_limit,
+                   args.sample_threads)
     rows = []
     for n in [int(x) for x in args.samples.split(",")]:
         for path in args.paths.split(","):
             cmd = [sys.executable, os.path.abspath(__file__), "--one", path, str(n), "--nfe", str(args.nfe),
-                   "--seed", str(args.seed), "--default-time-limit", str(args.default_time_limit)]
+                   "--seed", str(args.seed), "--default-time-limit", str(args.default_time_limit),
+                   "--sample-threads", str(args.sample_threads)]
             rec, err, tail = run_marked(cmd, MARK, timeout=args.wall_limit)
             if rec is None:
                 rec = {"path": path, "samples": n, "status": err}

@@ -289,7 +289,16 @@ def solve(
     with limits:  # the transcription evaluates the kernels too (their start values)
         from .structured.driver import select
 
+        from .structured.ipm import STRUCTURED_ONLY, check_structured_values
+
+        check_structured_values(opts)
         prepared = select(model, linear_solver, time, samples, measure_form, warm_start, opts)
+        only = sorted(k for k in opts if k in STRUCTURED_ONLY)
+        if prepared is None and only:
+            why = ("the samples are not coupled only through shared variables" if linear_solver == "auto"
+                   else f"linear_solver={linear_solver!r}")
+            raise ModelError(f"model '{model.name}' is solved on IPOPT's path ({why}), which does not take "
+                             f"the structured path's option(s) {', '.join(only)}: drop them")
         attempt = None
         if prepared is not None:
             res = _solve_structured(model, prepared, time_limit, progress, progress_every, stop)
@@ -307,8 +316,6 @@ def solve(
                        f"{res.seconds['solve']:.2f} s: {res.message}")
             if progress:
                 print(f"structured path: {attempt}; solving on IPOPT's path instead", flush=True)
-            from .structured.ipm import STRUCTURED_ONLY
-
             opts = {k: v for k, v in opts.items() if k not in STRUCTURED_ONLY}
             time_limit = left
         res = _transcribe_and_solve(model, _check_cyipopt(), opts, time, samples, measure_form,

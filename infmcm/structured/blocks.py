@@ -77,7 +77,7 @@ class SampleBlocks:
     ``u_lb, u_ub, y_lb, y_ub, d0_lb, d0_ub, dk_lb, dk_ub``; ``xi`` (S, dim) the samples;
     ``seconds_eval`` the seconds spent in function evaluations."""
 
-    def __init__(self, tr, rp, rv, points):
+    def __init__(self, tr, rp, rv, points, threads=1):
         from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
 
         self.tr = tr
@@ -170,8 +170,6 @@ class SampleBlocks:
         self.nnz_jac, self.nnz_hes = len(jr), len(hr)
         self.seconds_eval = 0.0
         self.evaluations = 0
-        self._duals = np.zeros(m)
-        self._con_out = np.zeros(m)
         # PyNumero's Hessian is ASL's lower triangle, then its off-diagonal entries again
         # (the mirrored ones): read the triangle for every sample, mirror once
         ndiag = int(np.count_nonzero(hr == hc))
@@ -181,6 +179,53 @@ class SampleBlocks:
         if not (np.array_equal(hr[low:], hc[:low][self._mirror]) and np.array_equal(hc[low:], hr[:low][self._mirror])):
             raise ModelError("PyNumero's Hessian is not its lower triangle and the mirrored entries")
         self._asl = nlp._asl
+        self._set_threads(threads, PyomoNLP)
+
+    def _set_threads(self, threads, PyomoNLP):
+        """The samples in ``threads`` contiguous groups (``groups``, [(start, stop)]), one
+        a thread, each evaluated through an AMPL interface of its own (a second
+        PyomoNLP of the same template: the same variables and constraints in the same
+        order, checked) and with its own buffers; ``map`` runs a function on each."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        n = max(1, min(int(threads), self.S))
+        cuts = np.linspace(0, self.S, n + 1).round().astype(int).tolist()
+        self.groups = list(zip(cuts[:-1], cuts[1:]))
+        names = [v.name for v in self.pvars]
+        rows = [c.name for c in self.nlp.get_pyomo_constraints()]
+        self._asls = [self._asl]
+        for _ in range(n - 1):
+            other = PyomoNLP(self.tr.pyomo)
+            if ([v.name for v in other.get_pyomo_variables()] != names
+                    or [c.name for c in other.get_pyomo_constraints()] != rows):
+                raise ModelError(f"model '{self.tr.model.name}': a second PyNumero NLP of the template orders "
+                                 "its variables or constraints differently; solve with sample_threads 1")
+            self._asls.append(other._asl)
+        self._bufs = [(self.x_template.copy(), np.zeros(self.m), np.zeros(self.m)) for _ in range(n)]
+        lo, hi = np.zeros(self.m), np.zeros(self.m)
+        self._asl.get_g_lower_bounds(lo)
+        self._asl.get_g_upper_bounds(hi)
+        self._g_rhs = np.where(lo == hi, hi, 0.0)   # PyNumero's right-hand sides of the equalities
+        self._pool = ThreadPoolExecutor(n) if n > 1 else None
+
+    def map(self, fn, items):
+        """[fn(item)] for one item per group, on the groups' threads when there are several."""
+        if self._pool is None:
+            return [fn(x) for x in items]
+        return list(self._pool.map(fn, items))
+
+    def close(self):
+        """Stop the groups' threads."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def _fill(self, x, u, y, k):
+        x[self.iu] = u
+        x[self.iy] = y
+        for i, j in self.ixi:
+            x[i] = self.xi[k, j]
+        return x
 
     def _block_order(self, jr, jc, n, m):
         """Order each sample's variables and equations block-triangularly
@@ -305,16 +350,22 @@ class SampleBlocks:
         """(c0e, d0, ce (S, n_y), dk (S, mki)): equality residuals (value - rhs) and
         inequality values."""
         t0 = _time.perf_counter()
-        nlp = self.nlp
         ce = np.empty((self.S, self.n_y))
         dk = np.empty((self.S, self.mki))
-        for k in range(self.S):
-            nlp.set_primals(self._x(u, Y[k], k))
-            c = nlp.evaluate_constraints(out=self._con_out) - self.c_rhs
-            if k == 0:
-                c0e, d0 = c[self.r0e], c[self.r0i]
-            ce[k] = c[self.rke]
-            dk[k] = c[self.rki]
+        first = []
+
+        def group(i):
+            (a, z), asl, (x, g, _) = self.groups[i], self._asls[i], self._bufs[i]
+            for k in range(a, z):
+                asl.eval_g(self._fill(x, u, Y[k], k), g)
+                c = g - self._g_rhs
+                if k == 0:
+                    first.append((c[self.r0e], c[self.r0i]))
+                ce[k] = c[self.rke]
+                dk[k] = c[self.rki]
+
+        self.map(group, range(len(self.groups)))
+        c0e, d0 = first[0]
         self.seconds_eval += _time.perf_counter() - t0
         self.evaluations += 1
         return c0e, d0, ce, dk
@@ -326,28 +377,34 @@ class SampleBlocks:
         samples, (S, nnz): ``B`` (dc/dy), ``A`` (dc/du), ``JIy``, ``JIu`` (dd/dy, dd/du),
         ``Hyy``, ``Hyu``."""
         t0 = _time.perf_counter()
-        nlp = self.nlp
         S = self.S
         jac = np.empty((S, self.nnz_jac))
         low = np.empty((S, self._nnz_lower))
-        duals = self._duals
         # PyNumero's AMPL interface called directly (PyomoNLP's methods copy and rebuild
         # a matrix each call, which costs more than one sample's evaluation); its Hessian
         # needs the objective and the constraints evaluated at the same point first
-        asl, g = self._asl, self._con_out
-        for k in range(S):
-            x = self._x(u, Y[k], k)
-            asl.eval_g(x, g)
-            asl.eval_jac_g(x, jac[k])
-            asl.eval_f(x)
-            if k == 0:
+
+        def group(i):
+            (a, z), asl, (x, g, duals) = self.groups[i], self._asls[i], self._bufs[i]
+            for k in range(a, z):
+                self._fill(x, u, Y[k], k)
+                asl.eval_g(x, g)
+                asl.eval_jac_g(x, jac[k])
+                asl.eval_f(x)
                 duals[:] = 0.0
-                duals[self.r0e], duals[self.r0i] = l0e, l0i
-                h0 = np.empty(self._nnz_lower)
-                asl.eval_hes_lag(x, duals, h0, obj_factor=float(sigma))
-            duals[:] = 0.0
-            duals[self.rke], duals[self.rki] = lke[k], lki[k]
-            asl.eval_hes_lag(x, duals, low[k], obj_factor=0.0)
+                duals[self.rke], duals[self.rki] = lke[k], lki[k]
+                asl.eval_hes_lag(x, duals, low[k], obj_factor=0.0)
+
+        self.map(group, range(len(self.groups)))
+        # the objective and the shared rows' part, once (at the first sample's values)
+        x, g, duals = self._bufs[0]
+        self._fill(x, u, Y[0], 0)
+        self._asl.eval_g(x, g)
+        self._asl.eval_f(x)
+        duals[:] = 0.0
+        duals[self.r0e], duals[self.r0i] = l0e, l0i
+        h0 = np.empty(self._nnz_lower)
+        self._asl.eval_hes_lag(x, duals, h0, obj_factor=float(sigma))
         hes = np.concatenate([low, low[:, self._mirror]], axis=1)
         h0 = np.concatenate([h0, h0[self._mirror]])
         out = {

@@ -38,7 +38,7 @@ def prepare(model, time, samples, measure_form, options):
     points = rules[rp].samples(rp.distribution)
     tr, rp, rv, steps = build_template(model, time, measure_form)
     t1 = _time.perf_counter()
-    blocks = SampleBlocks(tr, rp, rv, points.points)
+    blocks = SampleBlocks(tr, rp, rv, points.points, threads=int(opts["sample_threads"]))
     seconds = {"transcribe": t1 - t0, **{f"transcribe.{k}": v for k, v in steps.items()},
                "structured.setup": _time.perf_counter() - t1}
     return tr, rp, points, blocks, opts, seconds, rules[rp]
@@ -77,7 +77,10 @@ def solve_structured(prepared, callback, log):
     from ..results import Results
 
     tr, rp, points, b, opts, seconds, rule = prepared
-    r = solve_ipm(b, opts, callback)
+    try:
+        r = solve_ipm(b, opts, callback)
+    finally:
+        b.close()
     status = _STATUS[r.status]
     message = r.message
     t_res = _time.perf_counter()

@@ -31,9 +31,22 @@ IPM_OPTIONS = {
     "tol": 1e-8, "max_iter": 3000, "mu_init": 0.1, "constr_viol_tol": 1e-4,
     "dual_inf_tol": 1.0, "compl_inf_tol": 1e-4, "bound_push": 1e-8, "bound_frac": 1e-8,
     "bound_relax_factor": 1e-8, "honor_original_bounds": "yes", "simulate_start": "yes",
+    "sample_threads": 1,
 }
 #: those of them IPOPT does not take
-STRUCTURED_ONLY = ("simulate_start",)
+STRUCTURED_ONLY = ("simulate_start", "sample_threads")
+
+
+def check_structured_values(options):
+    """A ModelError for a bad value of an option only the structured path takes."""
+    opts = options or {}
+    if "simulate_start" in opts and opts["simulate_start"] not in ("yes", "no"):
+        raise ModelError(f"option simulate_start = {opts['simulate_start']!r}: give 'yes' (each sample's "
+                         "states solved from its dynamics at the start) or 'no'")
+    n = opts.get("sample_threads", 1)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ModelError(f"option sample_threads = {n!r}: give a whole number of threads >= 1 (the samples "
+                         "are split into that many groups, each evaluated and factorised on a thread)")
 
 
 @dataclass

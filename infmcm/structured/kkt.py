@@ -38,7 +38,8 @@ import scipy.linalg as sla
 from scipy.sparse import csr_matrix, diags
 
 from ..errors import SolveError
-from .triangular import SingularBlock, block_solver
+from .group import SampleGroup
+from .triangular import SingularBlock
 
 __all__ = ["SchurKKT", "SingularBlock"]
 
@@ -95,29 +96,6 @@ class _Product:
         return csr_matrix((row, self.indices, self.indptr), shape=self.shape)
 
 
-class _Stack:
-    """S copies of one sample's sparse pattern (entries at ``rows``, ``cols`` of an
-    n1 x n2 matrix) as one CSR matrix: on the diagonal (S n1 x S n2) or stacked
-    (S n1 x n2). ``matrix(data)`` takes every sample's data (S, nnz), in the pattern's
-    order: the samples' products and solves become single sparse operations."""
-
-    def __init__(self, rows, cols, shape, S, diagonal):
-        n1, n2 = shape
-        nnz = len(rows)
-        k = np.repeat(np.arange(S, dtype=np.int64), nnz)
-        R = np.tile(np.asarray(rows, dtype=np.int64), S) + k * n1
-        C = np.tile(np.asarray(cols, dtype=np.int64), S) + (k * n2 if diagonal else 0)
-        self.shape = (S * n1, S * n2 if diagonal else n2)
-        self.perm = np.lexsort((C, R))
-        idx = np.int32 if max(self.shape) < 2**31 and S * nnz < 2**31 else np.int64
-        self.indices = C[self.perm].astype(idx)
-        self.indptr = np.concatenate(([0], np.cumsum(np.bincount(R, minlength=self.shape[0])))).astype(idx)
-
-    def matrix(self, data):
-        return csr_matrix((np.ascontiguousarray(data).ravel()[self.perm], self.indices, self.indptr),
-                          shape=self.shape)
-
-
 class SchurKKT:
     """Factorise and solve the structured primal-dual system; counts its seconds in
     ``seconds_factorise`` and ``seconds_backsolve``, its factorisations (one Cholesky
@@ -137,13 +115,13 @@ class SchurKKT:
         self.Pkk = _Product(b.JIy, b.JIy, base=b.Hyy, diagonal=True)
         self.Pku = _Product(b.JIy, b.JIu, base=b.Hyu)
         self.Puu = _Product(b.JIu, b.JIu)
-        self.blocks = block_solver(b.diagonal_blocks, b.JB.rows, b.JB.cols, b.n_y)
-        S, n_y, n_u = b.S, b.n_y, b.n_u
-        self._A_pattern = csr_matrix((np.ones(len(b.JA.rows)), (b.JA.rows, b.JA.cols)), shape=(n_y, n_u))
-        self.sA = _Stack(b.JA.rows, b.JA.cols, (n_y, n_u), S, diagonal=False)
-        self.sKK = _Stack(self.Pkk.prow, self.Pkk.pcol, (n_y, n_y), S, diagonal=True)
-        self.sKU = _Stack(self.Pku.prow, self.Pku.pcol, (n_y, n_u), S, diagonal=False)
-        self.sJIy = _Stack(b.JIy.rows, b.JIy.cols, (b.mki, n_y), S, diagonal=True)
+        self.groups = [SampleGroup(b, self.Pkk, self.Pku, a, z) for a, z in b.groups]
+        self.blocks = self.groups[0].solver   # the pattern's steps, the same in every group
+        self._A_pattern = csr_matrix((np.ones(len(b.JA.rows)), (b.JA.rows, b.JA.cols)), shape=(b.n_y, b.n_u))
+
+    def _each(self, fn):
+        """fn(group) for every group, on the blocks' threads when there are several."""
+        return self.b.map(fn, self.groups)
 
     def factorise(self, D, Dx_u, Dx_y, Ds0, Dsk, dw):
         """Factorise at the derivative blocks ``D`` (SampleBlocks.derivatives) with
@@ -180,8 +158,9 @@ class SchurKKT:
         self.D0 = Ds0 + dw
         self.Dk = Dsk + dw
         self.Wuu = (self.Wuu0 + dw * self.Wuu1).tocsr()
-        self.Wkk = self.sKK.matrix(self.Wkk0_d + dw * self.Wkk1_d)
-        self.Wku = self.sKU.matrix(self.Wku0_d + dw * self.Wku1_d)
+        Wkk_d, Wku_d = self.Wkk0_d + dw * self.Wkk1_d, self.Wku0_d + dw * self.Wku1_d
+        for g in self.groups:
+            g.set_shift(Wkk_d, Wku_d)
         self.ok = True
         return "ok"
 
@@ -218,8 +197,6 @@ class SchurKKT:
         self.Wkk1_d = self.Pkk.data(D["JIy"], D["JIy"], self._ones_k, diag=np.ones_like(Dx_y))
         self.Wku0_d = self.Pku.data(D["JIy"], D["JIu"], Dsk, base=D["Hyu"])
         self.Wku1_d = self.Pku.data(D["JIy"], D["JIu"], self._ones_k)
-        self.blocks.factorise(D["B"])
-        self.A = self.sA.matrix(D["A"])
         # Z's columns in the order of the first diagonal block their A Z reaches (from
         # the pattern of A, the same for every sample): then B^-1 A Z is zero in each
         # block beyond its leading columns (a control of a later element moves no
@@ -229,17 +206,9 @@ class SchurKKT:
         order = np.argsort(first, kind="stable")
         Z = self.Z = np.ascontiguousarray(Z[:, order])
         lead = np.searchsorted(first[order], np.arange(self.blocks.n_steps), side="right")
-        AZ = np.asarray(self.A @ Z).reshape(S, n_y, -1)
-        # every sample's B_k^-1 A_k Z, stacked, in A Z's own memory
-        X = self.blocks.solve(AZ, lead=lead, overwrite=True).reshape(S * n_y, -1)
-        if not np.all(np.isfinite(X)):
-            k = int(np.flatnonzero((~np.isfinite(X.reshape(S, -1))).any(axis=1))[0])
-            raise SingularBlock(f"sample {k}: dc/dy is numerically singular")
-        self.X = X
-        # T0 = Z' Wuu Z + sum_k (Xk' Wkk Xk - Z' Wuk Xk - Xk' Wku Z); the cross terms
-        # as Z' (Wku' X), which never forms the tall Wku Z
-        C0 = Z.T @ np.asarray(self.sKU.matrix(self.Wku0_d).T @ X)
-        T0 = X.T @ np.asarray(self.sKK.matrix(self.Wkk0_d) @ X) + Z.T @ (self.Wuu0 @ Z) - C0 - C0.T
+        # T0 = Z' Wuu Z + sum_k (Xk' Wkk Xk - Z' Wuk Xk - Xk' Wku Z), X = B^-1 A Z
+        T0 = sum(self._each(lambda g: g.prepare(D, self.Wkk0_d, self.Wku0_d, Z, lead)))
+        T0 = T0 + Z.T @ (self.Wuu0 @ Z)
         self.T0 = 0.5 * (T0 + T0.T)
 
     @staticmethod
@@ -260,21 +229,13 @@ class SchurKKT:
 
     def _shift_part(self):
         """T1, the reduced Hessian's part that multiplies the shift dw."""
-        Z, X, D = self.Z, self.X, self.D
-        JX = np.asarray(self.sJIy.matrix(D["JIy"]) @ X)
-        C1 = Z.T @ np.asarray(self.sKU.matrix(self.Wku1_d).T @ X)
-        T1 = X.T @ X + JX.T @ JX + Z.T @ (self.Wuu1 @ Z) - C1 - C1.T   # numpy: a syrk each
+        Z = self.Z
+        T1 = sum(self._each(lambda g: g.shift_part(self.D, self.Wku1_d, Z))) + Z.T @ (self.Wuu1 @ Z)
         return 0.5 * (T1 + T1.T)
-
-    def _flat(self, M, v):
-        """M @ v for a stacked matrix M, as (S, n_y)."""
-        return np.asarray(M @ v.ravel()).reshape(self.b.S, -1)
 
     def _suu_dot(self, v):
         """S_uu v, the Schur complement (before the null-space reduction) times v."""
-        a = self.blocks.solve(self._flat(self.A, v))
-        c = self.blocks.solve(self._flat(self.Wku, v) - self._flat(self.Wkk, a), trans=True)
-        return self.Wuu @ v - self.Wku.T @ a.ravel() - self.A.T @ c.ravel()
+        return self.Wuu @ v + sum(self._each(lambda g: g.suu_part(v)))
 
     def solve(self, r1u, r1y, r2s0, r2sk, r30, r3k, r40, r4k):
         """The step (du, dY, ds0, dsk, dl0e, dlke, dl0i, dlki) for the right-hand sides
@@ -282,16 +243,14 @@ class SchurKKT:
         if not self.ok:
             raise SolveError("the structured KKT system is not factorised")
         t0 = _time.perf_counter()
-        b, D, B = self.b, self.D, self.blocks
+        b, D = self.b, self.D
         q0 = self.D0 * r40 + r2s0
         qk = self.Dk * r4k + r2sk
         ru0 = r1u + b.JIu.rmatvec(D["JIu"], qk).sum(axis=0)
         if b.m0i:
             ru0 += D["J0i"].T @ q0
         ry = r1y + b.JIy.rmatvec(D["JIy"], qk)
-        xk = B.solve(r3k)
-        gk = B.solve(ry - self._flat(self.Wkk, xk), trans=True)
-        ru = ru0 - self.Wku.T @ xk.ravel() - self.A.T @ gk.ravel()
+        ru = ru0 + sum(self._each(lambda g: g.reduce(r3k, ry)))
         du = np.zeros(b.n_u)
         if b.m0e and np.any(r30):
             du = self.Yb @ sla.solve_triangular(self.R, r30, trans="T")
@@ -299,9 +258,8 @@ class SchurKKT:
         else:
             rhs = ru
         du = du + self.Z @ sla.cho_solve(self.chol, self.Z.T @ rhs)
-        dY = B.solve(r3k - self._flat(self.A, du))
-        dlke = B.solve(ry - self._flat(self.Wku, du) - self._flat(self.Wkk, dY), trans=True)
-        rest = ru0 - self.Wuu @ du - self.Wku.T @ dY.ravel() - self.A.T @ dlke.ravel()
+        dY, dlke = np.empty_like(r1y), np.empty_like(r3k)
+        rest = ru0 - self.Wuu @ du + sum(self._each(lambda g: g.expand(r3k, ry, du, dY, dlke)))
         dsk = b.JIy.matvec(D["JIy"], dY) + b.JIu.matvec(D["JIu"], du) - r4k
         dl0e = sla.solve_triangular(self.R, self.Yb.T @ rest) if b.m0e else np.zeros(0)
         ds0 = (D["J0i"] @ du - r40) if b.m0i else np.zeros(0)

@@ -120,3 +120,34 @@ def test_auto_solves_on_ipopts_path_where_the_structured_path_fails(drag_transfe
     assert "solving on IPOPT's path instead" in capsys.readouterr().out
     with pytest.raises(SolveError, match="restoration needed"):
         drag_transfer().solve(progress=False, linear_solver="structured", **kw)
+
+
+def test_sample_threads_give_the_same_solve(drag_transfer):
+    """Two and three groups of samples, each on a thread with its own AMPL interface:
+    the same iterations and optimum as one group (the groups' sums add in another
+    order, so the last digits may differ)."""
+    kw = dict(time=im.Collocation(nfe=20, ncp=3), samples=im.MonteCarlo(7, seed=3), progress=False,
+              linear_solver="structured")
+    one = drag_transfer().solve(**kw)
+    for n in (2, 3):
+        res = drag_transfer().solve(options={"sample_threads": n}, **kw)
+        assert res.iterations == one.iterations
+        assert res.objective == pytest.approx(one.objective, rel=1e-10)
+        m = res.model
+        x = res.table(m.tau, m.w)["x"].to_numpy()
+        assert np.abs(x - one.table(one.model.tau, one.model.w)["x"].to_numpy()).max() < 1e-8
+
+
+def test_structured_options_are_checked(drag_transfer):
+    kw = dict(time=im.Collocation(nfe=5, ncp=3), samples=im.MonteCarlo(3, seed=1), progress=False)
+    for bad in (0, 1.5, True, "2"):
+        with pytest.raises(ModelError, match="sample_threads"):
+            drag_transfer().solve(options={"sample_threads": bad}, **kw)
+    with pytest.raises(ModelError, match="simulate_start = 'maybe'"):
+        drag_transfer().solve(options={"simulate_start": "maybe"}, **kw)
+    # IPOPT's path does not take them: an error, not an option dropped in silence
+    with pytest.raises(ModelError, match="does not take the structured path's option"):
+        drag_transfer().solve(options={"sample_threads": 2}, linear_solver="default", **kw)
+    with pytest.raises(ModelError, match="not coupled only through shared variables"):
+        _dose().solve(time=im.Collocation(nfe=5, ncp=3), samples=im.Sobol(8, seed=1), progress=False,
+                      options={"sample_threads": 2})
