@@ -61,8 +61,10 @@ class SampleGroup:
 
     def prepare(self, D, Wkk0_d, Wku0_d, Z, lead):
         """Factorise the group's dc_k/dy_k, form X = B^-1 A Z, and return the group's
-        part of the reduced Hessian, sum_k (Xk' Wkk Xk - Z' Wuk Xk - Xk' Wku Z) (the
-        cross terms as Z' (Wku' X), which never forms the tall Wku Z)."""
+        parts of the reduced Hessian: (sum_k Xk' Wkk Xk, C = sum_k Z' Wuk Xk), the
+        cross terms as Z' (Wku' X), which never forms the tall Wku Z. (SchurKKT adds
+        the parts in one order whatever the groups, so that one group gives the same
+        sums as the whole.)"""
         g, S, n_y = self.rows, self.S, self.n_y
         try:
             self.solver.factorise(D["B"][g])
@@ -76,14 +78,15 @@ class SampleGroup:
             raise SingularBlock(f"sample {self.a + k}: dc/dy is numerically singular")
         self.X = X
         C0 = Z.T @ np.asarray(self.sKU.matrix(Wku0_d[g]).T @ X)
-        return X.T @ np.asarray(self.sKK.matrix(Wkk0_d[g]) @ X) - C0 - C0.T
+        return X.T @ np.asarray(self.sKK.matrix(Wkk0_d[g]) @ X), C0
 
     def shift_part(self, D, Wku1_d, Z):
-        """The group's part of T1, the reduced Hessian's part that multiplies dw."""
+        """The group's parts of T1, the reduced Hessian's part that multiplies dw:
+        (sum_k Xk' Xk + (JIy Xk)' (JIy Xk), its cross terms C)."""
         X = self.X
         JX = np.asarray(self.sJIy.matrix(D["JIy"][self.rows]) @ X)
         C1 = Z.T @ np.asarray(self.sKU.matrix(Wku1_d[self.rows]).T @ X)
-        return X.T @ X + JX.T @ JX - C1 - C1.T   # numpy: a syrk each
+        return X.T @ X + JX.T @ JX, C1   # numpy: a syrk each
 
     def set_shift(self, Wkk_d, Wku_d):
         """W_kk and W_ku at the accepted shift."""
@@ -91,26 +94,26 @@ class SampleGroup:
         self.Wku = self.sKU.matrix(Wku_d[self.rows])
 
     def suu_part(self, v):
-        """The group's part of S_uu v: -sum_k (Wuk a_k + Ak' c_k)."""
+        """The group's parts of S_uu v = Wuu v - sum_k (Wuk a_k + Ak' c_k): the two sums."""
         a = self.solver.solve(self._flat(self.A, v))
         c = self.solver.solve(self._flat(self.Wku, v) - self._flat(self.Wkk, a), trans=True)
-        return -(self.Wku.T @ a.ravel()) - self.A.T @ c.ravel()
+        return self.Wku.T @ a.ravel(), self.A.T @ c.ravel()
 
     def reduce(self, r3k, ry):
-        """The group's part of the shared right-hand side, -sum_k (Wuk x_k + Ak' g_k)
-        with Bk x_k = r3_k and Bk' g_k = ry_k - Wkk x_k."""
+        """The group's parts of the shared right-hand side's sums, (sum_k Wuk x_k,
+        sum_k Ak' g_k) with Bk x_k = r3_k and Bk' g_k = ry_k - Wkk x_k."""
         g = self.rows
         xk = self.solver.solve(r3k[g])
         gk = self.solver.solve(ry[g] - self._flat(self.Wkk, xk), trans=True)
-        return -(self.Wku.T @ xk.ravel()) - self.A.T @ gk.ravel()
+        return self.Wku.T @ xk.ravel(), self.A.T @ gk.ravel()
 
     def expand(self, r3k, ry, du, dY, dlke):
-        """The group's rows of the step, dY and dlke (written in place), and its part
-        of the shared residual, -sum_k (Wuk dY_k + Ak' dlke_k)."""
+        """The group's rows of the step, dY and dlke (written in place), and its parts
+        of the shared residual's sums, (sum_k Wuk dY_k, sum_k Ak' dlke_k)."""
         g = self.rows
         dY[g] = self.solver.solve(r3k[g] - self._flat(self.A, du))
         dlke[g] = self.solver.solve(ry[g] - self._flat(self.Wku, du) - self._flat(self.Wkk, dY[g]), trans=True)
-        return -(self.Wku.T @ dY[g].ravel()) - self.A.T @ dlke[g].ravel()
+        return self.Wku.T @ dY[g].ravel(), self.A.T @ dlke[g].ravel()
 
 
 def _renumbered(message, offset):

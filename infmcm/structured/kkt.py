@@ -120,8 +120,10 @@ class SchurKKT:
         self._A_pattern = csr_matrix((np.ones(len(b.JA.rows)), (b.JA.rows, b.JA.cols)), shape=(b.n_y, b.n_u))
 
     def _each(self, fn):
-        """fn(group) for every group, on the blocks' threads when there are several."""
-        return self.b.map(fn, self.groups)
+        """The sums over the groups of fn(group)'s parts (a pair), fn run on the blocks'
+        threads when there are several groups."""
+        parts = self.b.map(fn, self.groups)
+        return sum(p[0] for p in parts), sum(p[1] for p in parts)
 
     def factorise(self, D, Dx_u, Dx_y, Ds0, Dsk, dw):
         """Factorise at the derivative blocks ``D`` (SampleBlocks.derivatives) with
@@ -207,8 +209,8 @@ class SchurKKT:
         Z = self.Z = np.ascontiguousarray(Z[:, order])
         lead = np.searchsorted(first[order], np.arange(self.blocks.n_steps), side="right")
         # T0 = Z' Wuu Z + sum_k (Xk' Wkk Xk - Z' Wuk Xk - Xk' Wku Z), X = B^-1 A Z
-        T0 = sum(self._each(lambda g: g.prepare(D, self.Wkk0_d, self.Wku0_d, Z, lead)))
-        T0 = T0 + Z.T @ (self.Wuu0 @ Z)
+        XWX, C0 = self._each(lambda g: g.prepare(D, self.Wkk0_d, self.Wku0_d, Z, lead))
+        T0 = XWX + Z.T @ (self.Wuu0 @ Z) - C0 - C0.T
         self.T0 = 0.5 * (T0 + T0.T)
 
     @staticmethod
@@ -230,12 +232,14 @@ class SchurKKT:
     def _shift_part(self):
         """T1, the reduced Hessian's part that multiplies the shift dw."""
         Z = self.Z
-        T1 = sum(self._each(lambda g: g.shift_part(self.D, self.Wku1_d, Z))) + Z.T @ (self.Wuu1 @ Z)
+        XX, C1 = self._each(lambda g: g.shift_part(self.D, self.Wku1_d, Z))
+        T1 = XX + Z.T @ (self.Wuu1 @ Z) - C1 - C1.T
         return 0.5 * (T1 + T1.T)
 
     def _suu_dot(self, v):
         """S_uu v, the Schur complement (before the null-space reduction) times v."""
-        return self.Wuu @ v + sum(self._each(lambda g: g.suu_part(v)))
+        wa, ac = self._each(lambda g: g.suu_part(v))
+        return self.Wuu @ v - wa - ac
 
     def solve(self, r1u, r1y, r2s0, r2sk, r30, r3k, r40, r4k):
         """The step (du, dY, ds0, dsk, dl0e, dlke, dl0i, dlki) for the right-hand sides
@@ -250,7 +254,8 @@ class SchurKKT:
         if b.m0i:
             ru0 += D["J0i"].T @ q0
         ry = r1y + b.JIy.rmatvec(D["JIy"], qk)
-        ru = ru0 + sum(self._each(lambda g: g.reduce(r3k, ry)))
+        wx, ag = self._each(lambda g: g.reduce(r3k, ry))
+        ru = ru0 - wx - ag
         du = np.zeros(b.n_u)
         if b.m0e and np.any(r30):
             du = self.Yb @ sla.solve_triangular(self.R, r30, trans="T")
@@ -259,7 +264,8 @@ class SchurKKT:
             rhs = ru
         du = du + self.Z @ sla.cho_solve(self.chol, self.Z.T @ rhs)
         dY, dlke = np.empty_like(r1y), np.empty_like(r3k)
-        rest = ru0 - self.Wuu @ du + sum(self._each(lambda g: g.expand(r3k, ry, du, dY, dlke)))
+        wy, al = self._each(lambda g: g.expand(r3k, ry, du, dY, dlke))
+        rest = ru0 - self.Wuu @ du - wy - al
         dsk = b.JIy.matvec(D["JIy"], dY) + b.JIu.matvec(D["JIu"], du) - r4k
         dl0e = sla.solve_triangular(self.R, self.Yb.T @ rest) if b.m0e else np.zeros(0)
         ds0 = (D["J0i"] @ du - r40) if b.m0i else np.zeros(0)
