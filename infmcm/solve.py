@@ -288,7 +288,6 @@ def solve(
         limits = threadpool_limits(limits=blas_threads, user_api="blas")
     with limits:  # the transcription evaluates the kernels too (their start values)
         from .structured.driver import select
-
         from .structured.ipm import STRUCTURED_ONLY, check_structured_values
 
         check_structured_values(opts)

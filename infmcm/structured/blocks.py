@@ -221,6 +221,7 @@ class SampleBlocks:
             self._pool = None
 
     def _fill(self, x, u, y, k):
+        """x, the template's full point, with the shared values u and sample k's y and xi."""
         x[self.iu] = u
         x[self.iy] = y
         for i, j in self.ixi:
@@ -324,12 +325,7 @@ class SampleBlocks:
         return y
 
     def _x(self, u, y, k):
-        x = self.x_template
-        x[self.iu] = u
-        x[self.iy] = y
-        for i, j in self.ixi:
-            x[i] = self.xi[k, j]
-        return x
+        return self._fill(self.x_template, u, y, k)
 
     # ------------------------------------------------------------------ evaluations
     def objective(self, u):
