@@ -12,8 +12,9 @@ unscaled tolerances. Where the line search finds no acceptable step it takes IPO
 first resort, the soft restoration: the largest step that keeps the bounds, accepted
 when it lowers the barrier problem's primal-dual error. What it leaves out:
 second-order corrections, the feasibility restoration phase proper (a soft restoration
-that makes no progress ends the solve with ``restoration needed``), NLP scaling. IPOPT itself cannot take another linear solver through cyipopt, hence this
-loop: its one expensive step, the linear system, is :class:`~infmcm.structured.kkt.SchurKKT`.
+that makes no progress ends the solve with ``restoration needed``), NLP scaling.
+IPOPT itself cannot take another linear solver through cyipopt, hence this loop: its
+one expensive step, the linear system, is :class:`~infmcm.structured.kkt.SchurKKT`.
 """
 
 from __future__ import annotations
@@ -165,6 +166,13 @@ def solve_ipm(b, opts, callback=None):
         gu = gu + b.JA.rmatvec(D["A"], lke).sum(axis=0) + b.JIu.rmatvec(D["JIu"], lki).sum(axis=0)
         gY = b.JB.rmatvec(D["B"], lke) + b.JIy.rmatvec(D["JIy"], lki)
         return L.pack(gu, gY, -l0i, -lki)
+
+    def central(z, vL, vU, mu):
+        """The bound multipliers kept near the central path (IPOPT's kappa_sigma = 1e10)."""
+        gapL = np.where(hasL, z - zl, 1.0)
+        gapU = np.where(hasU, zu - z, 1.0)
+        return (np.where(hasL, np.clip(vL, mu / (1e10 * gapL), 1e10 * mu / gapL), 0.0),
+                np.where(hasU, np.clip(vU, mu / (1e10 * gapU), 1e10 * mu / gapU), 0.0))
 
     def pd_error(z, res, lam, vL, vU, mu):
         """The barrier problem's unscaled primal-dual error at z (IPOPT's soft
@@ -321,11 +329,7 @@ def solve_ipm(b, opts, callback=None):
                 soft_steps += 1
                 z, f, res = zt, ft, rest
                 l0e, lke, l0i, lki = lam_t
-                vL, vU = vLt, vUt
-                gapL = np.where(hasL, z - zl, 1.0)
-                gapU = np.where(hasU, zu - z, 1.0)
-                vL = np.where(hasL, np.clip(vL, mu / (1e10 * gapL), 1e10 * mu / gapL), 0.0)
-                vU = np.where(hasU, np.clip(vU, mu / (1e10 * gapU), 1e10 * mu / gapU), 0.0)
+                vL, vU = central(z, vLt, vUt, mu)
                 continue
         if not accepted:
             status, message = "restoration needed", (f"the line search found no acceptable step at iteration {it} "
@@ -337,13 +341,7 @@ def solve_ipm(b, opts, callback=None):
         z = zt
         f, res = ft, rest
         l0e, lke, l0i, lki = l0e + alpha * d0e, lke + alpha * dke, l0i + alpha * d0i, lki + alpha * dki
-        vL = vL + a_z * dvL
-        vU = vU + a_z * dvU
-        # keep the bound multipliers near the central path (IPOPT's kappa_sigma = 1e10)
-        gapL = np.where(hasL, z - zl, 1.0)
-        gapU = np.where(hasU, zu - z, 1.0)
-        vL = np.where(hasL, np.clip(vL, mu / (1e10 * gapL), 1e10 * mu / gapL), 0.0)
-        vU = np.where(hasU, np.clip(vU, mu / (1e10 * gapU), 1e10 * mu / gapU), 0.0)
+        vL, vU = central(z, vL + a_z * dvL, vU + a_z * dvU, mu)
     if str(opts["honor_original_bounds"]) == "yes":
         z = np.clip(z, zl_orig, zu_orig)
     u, Y, _, _ = L.unpack(z)
