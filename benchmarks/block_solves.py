@@ -121,7 +121,7 @@ def main():
 
     from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
 
-    asls = [b._asl, PyomoNLP(b.tr.pyomo)._asl]
+    asls = [b._asls[0], PyomoNLP(b.tr.pyomo)._asl]
     X = np.tile(b.x_template, (S, 1))
     gs = [np.zeros(b.m), np.zeros(b.m)]
     jac, low, lam = np.zeros((S, b.nnz_jac)), np.zeros((S, b._nnz_lower)), rng.random(b.m)

@@ -178,22 +178,23 @@ class SampleBlocks:
         self._mirror = np.flatnonzero(hr[:low] != hc[:low])
         if not (np.array_equal(hr[low:], hc[:low][self._mirror]) and np.array_equal(hc[low:], hr[:low][self._mirror])):
             raise ModelError("PyNumero's Hessian is not its lower triangle and the mirrored entries")
-        self._asl = nlp._asl
-        self._set_threads(threads, PyomoNLP)
+        self._set_threads(threads)
 
-    def _set_threads(self, threads, PyomoNLP):
+    def _set_threads(self, threads):
         """The samples in ``threads`` contiguous groups (``groups``, [(start, stop)]), one
         a thread, each evaluated through an AMPL interface of its own (a second
         PyomoNLP of the same template: the same variables and constraints in the same
         order, checked) and with its own buffers; ``map`` runs a function on each."""
         from concurrent.futures import ThreadPoolExecutor
 
+        from pyomo.contrib.pynumero.interfaces.pyomo_nlp import PyomoNLP
+
         n = max(1, min(int(threads), self.S))
         cuts = np.linspace(0, self.S, n + 1).round().astype(int).tolist()
         self.groups = list(zip(cuts[:-1], cuts[1:]))
         names = [v.name for v in self.pvars]
         rows = [c.name for c in self.nlp.get_pyomo_constraints()]
-        self._asls = [self._asl]
+        self._asls = [self.nlp._asl]
         for _ in range(n - 1):
             other = PyomoNLP(self.tr.pyomo)
             if ([v.name for v in other.get_pyomo_variables()] != names
@@ -203,8 +204,8 @@ class SampleBlocks:
             self._asls.append(other._asl)
         self._bufs = [(self.x_template.copy(), np.zeros(self.m), np.zeros(self.m)) for _ in range(n)]
         lo, hi = np.zeros(self.m), np.zeros(self.m)
-        self._asl.get_g_lower_bounds(lo)
-        self._asl.get_g_upper_bounds(hi)
+        self._asls[0].get_g_lower_bounds(lo)
+        self._asls[0].get_g_upper_bounds(hi)
         self._g_rhs = np.where(lo == hi, hi, 0.0)   # PyNumero's right-hand sides of the equalities
         self._pool = ThreadPoolExecutor(n) if n > 1 else None
 
@@ -395,12 +396,13 @@ class SampleBlocks:
         # the objective and the shared rows' part, once (at the first sample's values)
         x, g, duals = self._bufs[0]
         self._fill(x, u, Y[0], 0)
-        self._asl.eval_g(x, g)
-        self._asl.eval_f(x)
+        asl = self._asls[0]
+        asl.eval_g(x, g)
+        asl.eval_f(x)
         duals[:] = 0.0
         duals[self.r0e], duals[self.r0i] = l0e, l0i
         h0 = np.empty(self._nnz_lower)
-        self._asl.eval_hes_lag(x, duals, h0, obj_factor=float(sigma))
+        asl.eval_hes_lag(x, duals, h0, obj_factor=float(sigma))
         hes = np.concatenate([low, low[:, self._mirror]], axis=1)
         h0 = np.concatenate([h0, h0[self._mirror]])
         out = {

@@ -177,7 +177,7 @@ def solve_ipm(b, opts, callback=None):
     def pd_error(z, res, lam, vL, vU, mu):
         """The barrier problem's unscaled primal-dual error at z (IPOPT's soft
         restoration test): max of dual infeasibility, constraint violation and
-        complementarity, and the derivatives evaluated there."""
+        complementarity; and the derivatives and gradient evaluated there."""
         u, Y = L.unpack(z)[:2]
         D = b.derivatives(u, Y, 1.0, *lam)
         g = b.gradient(u)
@@ -185,7 +185,8 @@ def solve_ipm(b, opts, callback=None):
         gl = np.where(hasL, z - zl, 0.0)
         gu = np.where(hasU, zu - z, 0.0)
         comp = max(np.abs(gl * vL - mu)[hasL].max(initial=0.0), np.abs(gu * vU - mu)[hasU].max(initial=0.0))
-        return max(float(np.abs(dual).max(initial=0.0)), max(float(np.abs(r).max(initial=0.0)) for r in res), comp)
+        err = max(float(np.abs(dual).max(initial=0.0)), max(float(np.abs(r).max(initial=0.0)) for r in res), comp)
+        return err, D, g
 
     mu = float(opts["mu_init"])
     f, res = evaluate(z)
@@ -204,13 +205,18 @@ def solve_ipm(b, opts, callback=None):
     theta_min, theta_max = 1e-4 * max(1.0, theta0), 1e4 * max(1.0, theta0)
     filt = []
     soft, soft_steps = 0, 0   # soft restoration steps in a row, and in all
+    reuse = None              # the derivatives at the next point, where already evaluated
     dw_last = 0.0
     status, message, it = "max_iter", "maximum number of iterations reached", 0
     s_max = 100.0
     for it in range(int(opts["max_iter"]) + 1):
         u, Y, s0, sk = L.unpack(z)
-        D = b.derivatives(u, Y, 1.0, l0e, lke, l0i, lki)
-        g = b.gradient(u)
+        if reuse is not None:   # a soft restoration step evaluated them at this point
+            D, g = reuse
+            reuse = None
+        else:
+            D = b.derivatives(u, Y, 1.0, l0e, lke, l0i, lki)
+            g = b.gradient(u)
         gL = grad_lagrangian(D, g, l0e, lke, l0i, lki)
         dual = gL - vL + vU
         nl = np.abs(np.concatenate([l0e, lke.ravel(), l0i, lki.ravel()])).sum()
@@ -324,7 +330,9 @@ def solve_ipm(b, opts, callback=None):
             lam_t = [l0e + a * d0e, lke + a * dke, l0i + a * d0i, lki + a * dki]
             vLt, vUt = vL + a * dvL, vU + a * dvU
             E_now = max(inf_du, inf_pr, compl(mu))
-            if np.isfinite(ft) and pd_error(zt, rest, lam_t, vLt, vUt, mu) <= (1 - 1e-4) * E_now:
+            err, Dt, gt = pd_error(zt, rest, lam_t, vLt, vUt, mu) if np.isfinite(ft) else (np.inf, None, None)
+            if err <= (1 - 1e-4) * E_now:
+                reuse = (Dt, gt)
                 soft += 1
                 soft_steps += 1
                 z, f, res = zt, ft, rest

@@ -72,8 +72,6 @@ class _Product:
         self.pos_pair = np.searchsorted(U, keys[0])
         self.pos_base = np.searchsorted(U, keys[1]) if base is not None else None
         self.pos_diag = np.searchsorted(U, keys[-1]) if diagonal else None
-        from scipy.sparse import csr_matrix
-
         self.scatter = csr_matrix((np.ones(len(pp)), (np.arange(len(pp)), self.pos_pair)),
                                   shape=(len(pp), self.n))
         rows, self.indices = (U // n2), (U % n2).astype(np.int32)
@@ -91,8 +89,6 @@ class _Product:
         return out
 
     def matrix(self, row):
-        from scipy.sparse import csr_matrix
-
         return csr_matrix((row, self.indices, self.indptr), shape=self.shape)
 
 
